@@ -1,0 +1,291 @@
+//! The task file's schema, as TOML sees it. Units are in the field names.
+//!
+//! `docs/task-file.md` documents every field; `assets/tasks/` holds the shipped tasks.
+
+use serde::Deserialize;
+
+/// Format version this build reads.
+pub const TASK_FORMAT_VERSION: u32 = 1;
+
+/// A whole task file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    /// The file this task was read from; relative paths inside it resolve against its folder.
+    #[serde(skip)]
+    pub source: std::path::PathBuf,
+    /// Must equal [`TASK_FORMAT_VERSION`].
+    pub format_version: u32,
+    /// Short task name, for logs and reports.
+    pub name: String,
+    /// One line on what the task is.
+    #[serde(default)]
+    pub description: String,
+    /// The robot, its controller gains and its tool.
+    pub robot: RobotSpec,
+    /// Encoder noise of the measured joint positions.
+    #[serde(default)]
+    pub encoder: EncoderSpec,
+    /// Time step, solver and gravity.
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+    /// Ornstein–Uhlenbeck force noise on the object.
+    pub object_noise: ObjectNoiseSpec,
+    /// Static scene parts: table, walls, the hole part when it is fixed.
+    #[serde(default, rename = "fixture")]
+    pub fixtures: Vec<BodySpec>,
+    /// The manipulated object, whose pose is uncertain.
+    pub object: ObjectSpec,
+    /// The initial belief b₀ over the object pose.
+    pub prior: PriorSpec,
+}
+
+/// A placement: position and roll-pitch-yaw (extrinsic x, y, z), like a URDF origin.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    /// Position (m).
+    #[serde(default)]
+    pub xyz_m: [f64; 3],
+    /// Roll, pitch, yaw (rad).
+    #[serde(default)]
+    pub rpy_rad: [f64; 3],
+}
+
+/// A primitive shape, written `{ type = "box", half_extents_m = [..] }` and so on.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// Box.
+    Box {
+        /// Half extents along x, y, z (m).
+        half_extents_m: [f64; 3],
+    },
+    /// Cylinder along local z.
+    Cylinder {
+        /// Radius (m).
+        radius_m: f64,
+        /// Half length (m).
+        half_length_m: f64,
+    },
+    /// Capsule along local z.
+    Capsule {
+        /// Radius (m).
+        radius_m: f64,
+        /// Half distance between the cap centres (m).
+        half_length_m: f64,
+    },
+    /// Sphere.
+    Sphere {
+        /// Radius (m).
+        radius_m: f64,
+    },
+}
+
+/// The robot.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// URDF path, relative to the task file.
+    pub urdf: String,
+    /// Name of the URDF link that is the tool link (the flange).
+    pub tool_link: String,
+    /// Pose of the robot's root link in the world.
+    #[serde(default)]
+    pub base: PoseSpec,
+    /// Joint positions at the start of every episode (rad or m).
+    pub q_initial_rad: Vec<f64>,
+    /// Joint acceleration limits (rad/s² or m/s²); URDF has none.
+    pub acceleration_limits_rad_s2: Vec<f64>,
+    /// Reflected rotor inertia per joint (kg·m²); zero if absent.
+    #[serde(default)]
+    pub armature_kgm2: Option<Vec<f64>>,
+    /// Joint impedance stiffness K of revolute joints (N·m/rad). The paper uses 200.
+    #[serde(default = "default_stiffness_revolute")]
+    pub stiffness_revolute_nm_rad: f64,
+    /// Joint impedance stiffness K of prismatic joints (N/m). The paper uses 800.
+    #[serde(default = "default_stiffness_prismatic")]
+    pub stiffness_prismatic_n_m: f64,
+    /// Damping ratio of the joint impedance; 1 is critical damping.
+    #[serde(default = "default_damping_ratio")]
+    pub damping_ratio: f64,
+    /// Coulomb friction coefficient of the robot's links.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Pairs of non-adjacent links whose contacts are ignored (neighbours always are).
+    #[serde(default)]
+    pub collision_ignore: Vec<[String; 2]>,
+    /// Tool centre point and rigid payload on the tool link.
+    #[serde(default)]
+    pub tool: Option<ToolSpec>,
+}
+
+/// A tool on the tool link: its TCP and the primitives of its payload.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ToolSpec {
+    /// The tool centre point in the tool link frame.
+    #[serde(default)]
+    pub tcp: PoseSpec,
+    /// Solid parts of the payload, each of uniform density.
+    #[serde(default, rename = "part")]
+    pub parts: Vec<ToolPartSpec>,
+}
+
+/// One solid part of a tool payload.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ToolPartSpec {
+    /// Its shape.
+    pub shape: ShapeSpec,
+    /// Its pose in the tool link frame.
+    #[serde(default)]
+    pub pose: PoseSpec,
+    /// Its mass (kg).
+    pub mass_kg: f64,
+}
+
+/// Encoder noise.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EncoderSpec {
+    /// Standard deviation of the Gaussian noise on each measured joint position (deg). The paper's
+    /// σ_nom is 1°.
+    pub sigma_deg: f64,
+}
+
+impl Default for EncoderSpec {
+    fn default() -> Self {
+        Self { sigma_deg: 1.0 }
+    }
+}
+
+/// The physics step.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsSpec {
+    /// Time step (s). The paper uses 5 ms, the robot's FRI cycle.
+    #[serde(default = "default_dt")]
+    pub dt_s: f64,
+    /// Constraint solver iterations (rapier substeps) per step.
+    #[serde(default = "default_solver_iterations")]
+    pub solver_iterations: u32,
+    /// Gravity in the world frame (m/s²).
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: [f64; 3],
+}
+
+impl Default for PhysicsSpec {
+    fn default() -> Self {
+        Self {
+            dt_s: default_dt(),
+            solver_iterations: default_solver_iterations(),
+            gravity_m_s2: default_gravity(),
+        }
+    }
+}
+
+/// Ornstein–Uhlenbeck force noise on the object: each of the six wrench components follows
+/// dF = −F/τ dt + σ √(2/τ) dW, whose stationary standard deviation is σ.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectNoiseSpec {
+    /// Stationary standard deviation of each force component (N).
+    pub force_sigma_n: f64,
+    /// Stationary standard deviation of each torque component (N·m).
+    pub torque_sigma_nm: f64,
+    /// Correlation time τ (s).
+    pub tau_s: f64,
+}
+
+/// A static body of the scene.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// Name, for logs.
+    pub name: String,
+    /// Shape.
+    pub shape: ShapeSpec,
+    /// Pose in the world.
+    #[serde(default)]
+    pub pose: PoseSpec,
+    /// Coulomb friction coefficient.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+}
+
+/// The manipulated object.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// Name, for logs.
+    pub name: String,
+    /// Collision primitives in the object frame; the object frame is the body frame.
+    #[serde(rename = "part")]
+    pub parts: Vec<ObjectPartSpec>,
+    /// Total mass (kg), spread over the parts by volume.
+    pub mass_kg: f64,
+    /// Coulomb friction coefficient.
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Restitution coefficient.
+    #[serde(default)]
+    pub restitution: f64,
+}
+
+/// One primitive of the object.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectPartSpec {
+    /// Its shape.
+    pub shape: ShapeSpec,
+    /// Its pose in the object frame.
+    #[serde(default)]
+    pub pose: PoseSpec,
+}
+
+/// The prior b₀ over the object pose: a mixture of Gaussians in position and in the tangent
+/// space of the orientation (a rotation vector applied on the left of the mean orientation).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PriorSpec {
+    /// The modes; their weights are normalised.
+    #[serde(rename = "mode")]
+    pub modes: Vec<PriorModeSpec>,
+}
+
+/// One Gaussian mode of the prior.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PriorModeSpec {
+    /// Relative weight.
+    pub weight: f64,
+    /// Mean pose.
+    pub mean: PoseSpec,
+    /// Standard deviation of the position along world x, y, z (m).
+    pub xyz_sigma_m: [f64; 3],
+    /// Standard deviation of the world-frame rotation vector about the mean (rad).
+    pub rotvec_sigma_rad: [f64; 3],
+}
+
+fn default_stiffness_revolute() -> f64 {
+    200.0
+}
+fn default_stiffness_prismatic() -> f64 {
+    800.0
+}
+fn default_damping_ratio() -> f64 {
+    1.0
+}
+fn default_friction() -> f64 {
+    0.5
+}
+fn default_dt() -> f64 {
+    0.005
+}
+fn default_solver_iterations() -> u32 {
+    4
+}
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}

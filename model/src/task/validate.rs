@@ -1,0 +1,212 @@
+//! Range checks of a parsed task file. Each failure names the field's dotted path.
+
+use super::{ShapeSpec, TASK_FORMAT_VERSION, Task, TaskError};
+use crate::robot::RobotModel;
+
+type Check = Result<(), TaskError>;
+
+impl Task {
+    /// Checks every field that does not need the robot model.
+    pub(super) fn validate(&self) -> Check {
+        if self.format_version != TASK_FORMAT_VERSION {
+            return Err(self.invalid(
+                "format_version",
+                format!("{TASK_FORMAT_VERSION}, found {}", self.format_version),
+            ));
+        }
+        if self.name.trim().is_empty() {
+            return Err(self.invalid("name", "a non-empty name"));
+        }
+        self.validate_robot()?;
+        self.validate_physics()?;
+        self.validate_scene()?;
+        self.validate_prior()
+    }
+
+    fn validate_robot(&self) -> Check {
+        let r = &self.robot;
+        self.all_finite("robot.q_initial_rad", &r.q_initial_rad)?;
+        self.positive(
+            "robot.stiffness_revolute_nm_rad",
+            r.stiffness_revolute_nm_rad,
+        )?;
+        self.positive("robot.stiffness_prismatic_n_m", r.stiffness_prismatic_n_m)?;
+        self.positive("robot.damping_ratio", r.damping_ratio)?;
+        self.non_negative("robot.friction", r.friction)?;
+        self.pose("robot.base", &r.base.xyz_m, &r.base.rpy_rad)?;
+        if let Some(tool) = &r.tool {
+            self.pose("robot.tool.tcp", &tool.tcp.xyz_m, &tool.tcp.rpy_rad)?;
+            for (i, part) in tool.parts.iter().enumerate() {
+                let field = format!("robot.tool.part[{i}]");
+                self.shape(&format!("{field}.shape"), &part.shape)?;
+                self.pose(
+                    &format!("{field}.pose"),
+                    &part.pose.xyz_m,
+                    &part.pose.rpy_rad,
+                )?;
+                self.positive(&format!("{field}.mass_kg"), part.mass_kg)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_physics(&self) -> Check {
+        let p = &self.physics;
+        if !(p.dt_s.is_finite() && p.dt_s > 0.0 && p.dt_s <= 0.1) {
+            return Err(self.invalid("physics.dt_s", "a time step in (0, 0.1] s"));
+        }
+        if !(1..=64).contains(&p.solver_iterations) {
+            return Err(self.invalid("physics.solver_iterations", "an integer in 1..=64"));
+        }
+        self.all_finite("physics.gravity_m_s2", &p.gravity_m_s2)?;
+        self.non_negative("encoder.sigma_deg", self.encoder.sigma_deg)?;
+        let n = &self.object_noise;
+        self.non_negative("object_noise.force_sigma_n", n.force_sigma_n)?;
+        self.non_negative("object_noise.torque_sigma_nm", n.torque_sigma_nm)?;
+        self.positive("object_noise.tau_s", n.tau_s)
+    }
+
+    fn validate_scene(&self) -> Check {
+        for (i, fixture) in self.fixtures.iter().enumerate() {
+            let field = format!("fixture[{i}]");
+            self.shape(&format!("{field}.shape"), &fixture.shape)?;
+            let pose = &fixture.pose;
+            self.pose(&format!("{field}.pose"), &pose.xyz_m, &pose.rpy_rad)?;
+            self.non_negative(&format!("{field}.friction"), fixture.friction)?;
+        }
+        let o = &self.object;
+        if o.parts.is_empty() {
+            return Err(self.invalid("object.part", "at least one [[object.part]]"));
+        }
+        for (i, part) in o.parts.iter().enumerate() {
+            let field = format!("object.part[{i}]");
+            self.shape(&format!("{field}.shape"), &part.shape)?;
+            self.pose(
+                &format!("{field}.pose"),
+                &part.pose.xyz_m,
+                &part.pose.rpy_rad,
+            )?;
+        }
+        self.positive("object.mass_kg", o.mass_kg)?;
+        self.non_negative("object.friction", o.friction)?;
+        if !(0.0..=1.0).contains(&o.restitution) {
+            return Err(self.invalid("object.restitution", "a value in [0, 1]"));
+        }
+        Ok(())
+    }
+
+    fn validate_prior(&self) -> Check {
+        if self.prior.modes.is_empty() {
+            return Err(self.invalid("prior.mode", "at least one [[prior.mode]]"));
+        }
+        for (i, mode) in self.prior.modes.iter().enumerate() {
+            let field = format!("prior.mode[{i}]");
+            self.positive(&format!("{field}.weight"), mode.weight)?;
+            self.pose(
+                &format!("{field}.mean"),
+                &mode.mean.xyz_m,
+                &mode.mean.rpy_rad,
+            )?;
+            for (name, values) in [
+                ("xyz_sigma_m", &mode.xyz_sigma_m),
+                ("rotvec_sigma_rad", &mode.rotvec_sigma_rad),
+            ] {
+                if let Some(j) = values.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+                    return Err(self.invalid(
+                        format!("{field}.{name}[{j}]"),
+                        "a finite standard deviation >= 0",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the fields that depend on the robot: lengths per joint, initial configuration
+    /// within the position limits, names of ignored collision pairs.
+    pub(super) fn check_against_robot(&self, robot: &RobotModel) -> Check {
+        let dof = robot.dof();
+        let q0 = &self.robot.q_initial_rad;
+        if q0.len() != dof {
+            return Err(self.invalid(
+                "robot.q_initial_rad",
+                format!("{dof} values (one per joint), found {}", q0.len()),
+            ));
+        }
+        for (i, (q, joint)) in q0.iter().zip(robot.joints()).enumerate() {
+            if *q < joint.limits.lower || *q > joint.limits.upper {
+                return Err(self.invalid(
+                    format!("robot.q_initial_rad[{i}]"),
+                    format!(
+                        "a position of joint `{}` within [{}, {}], found {q}",
+                        joint.name, joint.limits.lower, joint.limits.upper
+                    ),
+                ));
+            }
+        }
+        if let Some(i) = robot
+            .joints()
+            .iter()
+            .position(|j| !(j.limits.acceleration > 0.0))
+        {
+            return Err(self.invalid(
+                format!("robot.acceleration_limits_rad_s2[{i}]"),
+                "a positive acceleration limit",
+            ));
+        }
+        self.check_ignored_pairs(robot)
+    }
+
+    fn check_ignored_pairs(&self, robot: &RobotModel) -> Check {
+        let known = |name: &str| {
+            robot.base().name == name || robot.links().iter().any(|link| link.name == name)
+        };
+        for (i, pair) in self.robot.collision_ignore.iter().enumerate() {
+            for (j, name) in pair.iter().enumerate() {
+                if !known(name) {
+                    return Err(self.invalid(
+                        format!("robot.collision_ignore[{i}][{j}]"),
+                        format!("the name of a link of the model, found `{name}`"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn positive(&self, field: &str, value: f64) -> Check {
+        if value.is_finite() && value > 0.0 {
+            Ok(())
+        } else {
+            Err(self.invalid(field, format!("a finite value > 0, found {value}")))
+        }
+    }
+
+    fn non_negative(&self, field: &str, value: f64) -> Check {
+        if value.is_finite() && value >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.invalid(field, format!("a finite value >= 0, found {value}")))
+        }
+    }
+
+    fn all_finite(&self, field: &str, values: &[f64]) -> Check {
+        match values.iter().position(|v| !v.is_finite()) {
+            None => Ok(()),
+            Some(i) => Err(self.invalid(format!("{field}[{i}]"), "a finite number")),
+        }
+    }
+
+    fn pose(&self, field: &str, xyz: &[f64; 3], rpy: &[f64; 3]) -> Check {
+        self.all_finite(&format!("{field}.xyz_m"), xyz)?;
+        self.all_finite(&format!("{field}.rpy_rad"), rpy)
+    }
+
+    fn shape(&self, field: &str, shape: &ShapeSpec) -> Check {
+        if shape.shape().is_valid() {
+            Ok(())
+        } else {
+            Err(self.invalid(field, "finite, positive dimensions"))
+        }
+    }
+}
