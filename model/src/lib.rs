@@ -12,12 +12,14 @@
 
 pub mod dynamics;
 pub mod geometry;
+pub mod ik;
 pub mod kinematics;
 pub mod robot;
 pub mod task;
 pub mod urdf;
 
 pub use geometry::{Inertial, Shape, pose_from_xyz_rpy};
+pub use ik::{IkError, pose_error};
 pub use kinematics::ChainPoses;
 pub use robot::{
     Jacobian, Joint, JointKind, JointLimits, JointMatrix, JointVector, Link, MAX_DOF, ModelError,

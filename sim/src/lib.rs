@@ -1,1 +1,19 @@
-//! placeholder
+//! The simulated world and the simulator process.
+//!
+//! * [`World`]: rapier contact dynamics of the arm under the paper's joint impedance law, the
+//!   task's fixtures and its object with Ornstein–Uhlenbeck force noise. Deterministic given a
+//!   seed, with exact snapshots. The estimator's motion model uses the same world.
+//! * [`prior`]: draws ground-truth object poses from the task's prior b₀.
+//! * [`process`]: the simulator process, a drop-in replacement for the hardware process: it
+//!   publishes `JointState` (with encoder noise) and `GroundTruth`, and applies `JointCommand`s.
+
+pub mod convert;
+pub mod impedance;
+pub mod noise;
+pub mod prior;
+mod scene;
+pub mod world;
+
+pub use impedance::{ImpedanceGains, ImpedanceTerms, Setpoint};
+pub use noise::OuProcess;
+pub use world::{World, WorldSnapshot};

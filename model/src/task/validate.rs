@@ -147,7 +147,7 @@ impl Task {
         if let Some(i) = robot
             .joints()
             .iter()
-            .position(|j| !(j.limits.acceleration > 0.0))
+            .position(|j| j.limits.acceleration.is_nan() || j.limits.acceleration <= 0.0)
         {
             return Err(self.invalid(
                 format!("robot.acceleration_limits_rad_s2[{i}]"),
