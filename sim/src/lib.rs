@@ -11,6 +11,7 @@ pub mod convert;
 pub mod impedance;
 pub mod noise;
 pub mod prior;
+pub mod process;
 mod scene;
 pub mod world;
 

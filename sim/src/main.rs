@@ -1,1 +1,26 @@
-fn main() {}
+//! `proprio-sim`: the simulated robot, in place of the hardware process.
+
+use std::process::ExitCode;
+
+use sim::process::{SimConfig, Simulator};
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let config = match SimConfig::from_args(&args) {
+        Ok(config) => config,
+        Err(message) => {
+            eprintln!("{message}");
+            return ExitCode::from(2);
+        }
+    };
+    match Simulator::new(config).and_then(|mut sim| sim.run()) {
+        Ok(counters) => {
+            eprintln!("proprio-sim: stopped: {counters:?}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("proprio-sim: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,1 +1,108 @@
-//! placeholder
+//! Helpers for the cross-process tests: finding the process binaries, isolating each test's
+//! services under its own prefix, and stopping children when a test ends.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// The repository root.
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A shipped task file.
+pub fn task_path(name: &str) -> PathBuf {
+    repo_root().join("assets/tasks").join(name)
+}
+
+/// A process binary of the workspace, built by the same `cargo test` run: it sits in the
+/// profile folder, one level above the test executable's `deps` folder.
+pub fn binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("the test knows its own path");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("test executables live in <target>/<profile>/deps");
+    let path = profile_dir.join(name);
+    assert!(
+        path.exists(),
+        "{} is missing: run the tests with `cargo test --workspace`, which builds every binary",
+        path.display()
+    );
+    path
+}
+
+/// A service prefix no other test (or running system) uses.
+pub fn unique_prefix(label: &str) -> String {
+    static COUNTER: AtomicU32 = AtomicU32::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let prefix = format!("t{}x{n}{label}", std::process::id());
+    prefix.chars().take(shm_types::MAX_PREFIX_LEN).collect()
+}
+
+/// A child process that is killed if the test ends before it exits.
+pub struct ChildGuard {
+    child: Option<Child>,
+    name: String,
+}
+
+impl ChildGuard {
+    /// Starts `binary` with `args`, its stderr captured.
+    pub fn spawn(binary: &Path, args: &[&str]) -> Self {
+        let child = Command::new(binary)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", binary.display()));
+        Self {
+            child: Some(child),
+            name: binary.display().to_string(),
+        }
+    }
+
+    /// Waits up to `timeout` for the child to exit; returns its success and its stderr.
+    pub fn wait(mut self, timeout: Duration) -> (bool, String) {
+        let mut child = self.child.take().expect("waited once");
+        let start = Instant::now();
+        loop {
+            if let Some(status) = child.try_wait().expect("child status") {
+                let output = child.wait_with_output().expect("child output");
+                let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+                return (status.success(), stderr);
+            }
+            if start.elapsed() > timeout {
+                let _ = child.kill();
+                let output = child.wait_with_output().expect("child output");
+                panic!(
+                    "{} did not exit within {timeout:?}; stderr:\n{}",
+                    self.name,
+                    String::from_utf8_lossy(&output.stderr)
+                );
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(child) = &mut self.child {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Polls `f` until it returns `Some`, or panics after `timeout` naming `what`.
+pub fn poll_until<T>(timeout: Duration, what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let start = Instant::now();
+    loop {
+        if let Some(value) = f() {
+            return value;
+        }
+        assert!(start.elapsed() < timeout, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_micros(100));
+    }
+}

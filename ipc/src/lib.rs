@@ -1,0 +1,15 @@
+//! The iceoryx2 side of the wire contract, shared by every process.
+//!
+//! [`Ipc`] opens the publish-subscribe and event services of each [`shm_types::Channel`] under a
+//! prefix, always with the same quality of service ([`qos`]), so that whichever process comes
+//! first creates a service the others can open. [`clock`] reads the monotonic clock and sleeps to
+//! absolute deadlines; [`signals`] turns SIGINT and SIGTERM into a flag the loops poll.
+//!
+//! `shm-types` stays `no_std`; everything that needs the operating system lives here.
+
+pub mod clock;
+mod ports;
+pub mod qos;
+pub mod signals;
+
+pub use ports::{Ipc, IpcError, Listener, Notifier, Publisher, Subscriber};
