@@ -6,7 +6,7 @@
 //! task, set-points and random number generator, two worlds evolve bit for bit alike.
 
 use model::task::Task;
-use model::{JointKind, JointVector, RobotModel, TaskError};
+use model::{JointKind, JointVector, MAX_DOF, RobotModel, TaskError};
 use nalgebra::{Isometry3, Vector3};
 use rand::Rng;
 use rapier3d::prelude::*;
@@ -235,11 +235,12 @@ impl World {
             .multibodies
             .get_multibody_mut(h.multibody)
             .expect("the arm's multibody exists for the world's lifetime");
-        let mut displacement = vec![0.0f32; multibody.ndofs()];
+        // The fixed base has no DoF, so the multibody has exactly `dof` coordinates.
+        let mut displacement = [0.0f32; MAX_DOF];
         for i in 0..dof {
             displacement[h.dof_index[i]] = (q[i] - current[i]) as f32;
         }
-        multibody.apply_displacements(&displacement);
+        multibody.apply_displacements(&displacement[..multibody.ndofs()]);
         let mut velocity = multibody.generalized_velocity_mut();
         for i in 0..dof {
             velocity[h.dof_index[i]] = qd[i] as f32;

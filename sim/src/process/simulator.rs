@@ -370,6 +370,8 @@ impl Simulator {
         truth
     }
 
+    /// Health of the simulator. `faults` counts refused commands, `stale_inputs` steps spent
+    /// holding; `detail` is [episode, late commands, lockstep timeouts, send failures].
     fn publish_health(&mut self, state: ProcessState) {
         self.health_seq += 1;
         let c = self.counters;
