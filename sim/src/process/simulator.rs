@@ -215,7 +215,7 @@ impl Simulator {
             }
             let wait = Duration::from_nanos((give_up_ns - now).min(1_000_000));
             // Any notification (or the timeout) ends the wait; the subscriber is drained next.
-            let _ = self.ports.command_ready.timed_wait(|_| {}, wait);
+            let _ = self.ports.command_ready.timed_wait_all(|_| {}, wait);
         }
     }
 
