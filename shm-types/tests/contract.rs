@@ -272,6 +272,10 @@ fn from_bytes<T: Copy>(bytes: &[u8]) -> T {
 }
 
 proptest! {
+    #![proptest_config(ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(7),
+        ..ProptestConfig::default()
+    })]
     #[test]
     fn new_accepts_exactly_the_finite_inputs(q in proptest::collection::vec(any::<f64>(), 0..=MAX_JOINTS)) {
         let result = JointState::new(1, 0, 0, &q, None);

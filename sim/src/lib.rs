@@ -9,6 +9,7 @@
 
 pub mod convert;
 pub mod impedance;
+pub mod measure;
 pub mod noise;
 pub mod prior;
 pub mod process;

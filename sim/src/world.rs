@@ -39,6 +39,8 @@ pub struct World {
     gains: ImpedanceGains,
     object_noise: OuProcess,
     integration: IntegrationParameters,
+    /// The step as the task gives it (rapier holds it in f32).
+    dt_s: f64,
     gravity: rapier3d::math::Vector,
     pipeline: PhysicsPipeline,
     physics: Physics,
@@ -84,6 +86,7 @@ impl World {
             robot,
             gains,
             integration,
+            dt_s: task.physics.dt_s,
             pipeline: PhysicsPipeline::new(),
             physics,
             handles,
@@ -107,7 +110,7 @@ impl World {
 
     /// The time step (s).
     pub fn dt_s(&self) -> f64 {
-        f64::from(self.integration.dt)
+        self.dt_s
     }
 
     /// Steps taken since the world was built or last reset.

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, Vector3};
 
 pub use schema::{
-    BodySpec, EncoderSpec, ObjectNoiseSpec, ObjectPartSpec, ObjectSpec, PhysicsSpec, PoseSpec,
-    PriorModeSpec, PriorSpec, RobotSpec, ShapeSpec, TASK_FORMAT_VERSION, Task, ToolPartSpec,
-    ToolSpec,
+    BodySpec, ControllersSpec, EncoderSpec, ObjectNoiseSpec, ObjectPartSpec, ObjectSpec,
+    PhysicsSpec, PoseSpec, PriorModeSpec, PriorSpec, RobotSpec, ShapeSpec, TASK_FORMAT_VERSION,
+    TargetSpec, Task, ToolPartSpec, ToolSpec,
 };
 
 use crate::geometry::{Inertial, Shape, pose_from_xyz_rpy};

@@ -38,6 +38,32 @@ pub struct Task {
     pub object: ObjectSpec,
     /// The initial belief b₀ over the object pose.
     pub prior: PriorSpec,
+    /// The grid of goal-directed motion controllers.
+    #[serde(default)]
+    pub controllers: ControllersSpec,
+}
+
+/// The motion controllers: n Cartesian TCP targets per object mode (paper, IV-B), so
+/// N_C = n · N_G controllers. Controller index a selects mode a / n and target a % n.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControllersSpec {
+    /// Time constant of the critically damped Cartesian error dynamics (s); the paper uses 0.2.
+    #[serde(default = "default_time_constant")]
+    pub time_constant_s: f64,
+    /// The targets, each a TCP pose in the frame of an object mode.
+    #[serde(default, rename = "target")]
+    pub targets: Vec<TargetSpec>,
+}
+
+/// One Cartesian target of the grid.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    /// Name, for logs.
+    pub name: String,
+    /// Desired TCP pose in the object frame.
+    pub pose: PoseSpec,
 }
 
 /// A placement: position and roll-pitch-yaw (extrinsic x, y, z), like a URDF origin.
@@ -118,6 +144,9 @@ pub struct RobotSpec {
     /// Tool centre point and rigid payload on the tool link.
     #[serde(default)]
     pub tool: Option<ToolSpec>,
+    /// The pose the retract controller moves to; the initial configuration if absent.
+    #[serde(default)]
+    pub q_safe_rad: Option<Vec<f64>>,
 }
 
 /// A tool on the tool link: its TCP and the primitives of its payload.
@@ -268,6 +297,9 @@ pub struct PriorModeSpec {
     pub rotvec_sigma_rad: [f64; 3],
 }
 
+fn default_time_constant() -> f64 {
+    0.2
+}
 fn default_stiffness_revolute() -> f64 {
     200.0
 }

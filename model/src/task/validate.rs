@@ -20,7 +20,25 @@ impl Task {
         self.validate_robot()?;
         self.validate_physics()?;
         self.validate_scene()?;
-        self.validate_prior()
+        self.validate_prior()?;
+        self.validate_controllers()
+    }
+
+    fn validate_controllers(&self) -> Check {
+        let c = &self.controllers;
+        self.positive("controllers.time_constant_s", c.time_constant_s)?;
+        for (i, target) in c.targets.iter().enumerate() {
+            let field = format!("controllers.target[{i}].pose");
+            self.pose(&field, &target.pose.xyz_m, &target.pose.rpy_rad)?;
+        }
+        let capacity = shm_types::MAX_CONTROLLERS / shm_types::MAX_GMM_COMPONENTS;
+        if c.targets.len() > capacity {
+            return Err(self.invalid(
+                "controllers.target",
+                format!("at most {capacity} targets, found {}", c.targets.len()),
+            ));
+        }
+        Ok(())
     }
 
     fn validate_robot(&self) -> Check {
@@ -125,25 +143,7 @@ impl Task {
     /// Checks the fields that depend on the robot: lengths per joint, initial configuration
     /// within the position limits, names of ignored collision pairs.
     pub(super) fn check_against_robot(&self, robot: &RobotModel) -> Check {
-        let dof = robot.dof();
-        let q0 = &self.robot.q_initial_rad;
-        if q0.len() != dof {
-            return Err(self.invalid(
-                "robot.q_initial_rad",
-                format!("{dof} values (one per joint), found {}", q0.len()),
-            ));
-        }
-        for (i, (q, joint)) in q0.iter().zip(robot.joints()).enumerate() {
-            if *q < joint.limits.lower || *q > joint.limits.upper {
-                return Err(self.invalid(
-                    format!("robot.q_initial_rad[{i}]"),
-                    format!(
-                        "a position of joint `{}` within [{}, {}], found {q}",
-                        joint.name, joint.limits.lower, joint.limits.upper
-                    ),
-                ));
-            }
-        }
+        self.check_configuration("robot.q_initial_rad", &self.robot.q_initial_rad, robot)?;
         if let Some(i) = robot
             .joints()
             .iter()
@@ -154,7 +154,34 @@ impl Task {
                 "a positive acceleration limit",
             ));
         }
+        if let Some(q_safe) = &self.robot.q_safe_rad {
+            self.check_configuration("robot.q_safe_rad", q_safe, robot)?;
+        }
         self.check_ignored_pairs(robot)
+    }
+
+    /// One finite value per joint, within the joint's position limits.
+    fn check_configuration(&self, field: &str, q: &[f64], robot: &RobotModel) -> Check {
+        let dof = robot.dof();
+        if q.len() != dof {
+            return Err(self.invalid(
+                field,
+                format!("{dof} values (one per joint), found {}", q.len()),
+            ));
+        }
+        self.all_finite(field, q)?;
+        for (i, (q, joint)) in q.iter().zip(robot.joints()).enumerate() {
+            if *q < joint.limits.lower || *q > joint.limits.upper {
+                return Err(self.invalid(
+                    format!("{field}[{i}]"),
+                    format!(
+                        "a position of joint `{}` within [{}, {}], found {q}",
+                        joint.name, joint.limits.lower, joint.limits.upper
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn check_ignored_pairs(&self, robot: &RobotModel) -> Check {

@@ -8,15 +8,15 @@ use model::{JointVector, Task, TaskError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shm_types::{
-    GroundTruth, Health, JointState, JointStateFlags, MessageError, MessageKind, MsgHeader,
-    ProcessKind, ProcessState, SimCommand,
+    GroundTruth, Health, JointStateFlags, MessageError, MessageKind, MsgHeader, ProcessKind,
+    ProcessState, SimCommand,
 };
 
 use super::config::{Pacing, SimConfig};
 use super::intake::{CommandIntake, Following};
 use super::ports::SimPorts;
 use crate::impedance::{ImpedanceTerms, Setpoint};
-use crate::noise::add_encoder_noise;
+use crate::measure::{self, StateStamp};
 use crate::prior::sample_object_pose;
 use crate::world::World;
 
@@ -290,24 +290,20 @@ impl Simulator {
 
     fn publish_state(&mut self, stamp_ns: u64) -> Result<(), SimError> {
         self.seq += 1;
-        let dof = self.world.robot().dof();
-        let q_true = self.world.robot_q();
-        let q_measured = add_encoder_noise(
-            &q_true,
-            dof,
-            self.encoder_sigma_rad,
-            &mut self.streams.encoder,
-        );
         let tau = self.measured_torque();
-        let mut state = JointState::new(
-            self.seq,
+        let stamp = StateStamp {
+            seq: self.seq,
             stamp_ns,
-            self.episode,
-            &q_measured.as_slice()[..dof],
-            Some(&tau.as_slice()[..dof]),
+            episode: self.episode,
+        };
+        let mut state = measure::joint_state(
+            &self.world,
+            stamp,
+            self.encoder_sigma_rad,
+            Some(&tau),
+            &mut self.streams.encoder,
         )
         .map_err(SimError::State)?;
-        state.flags |= JointStateFlags::SIMULATED;
         if self.following == Following::Holding {
             state.flags |= JointStateFlags::HOLDING_NO_COMMAND;
         }

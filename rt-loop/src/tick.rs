@@ -1,0 +1,550 @@
+//! The cycle: everything that runs once per `JointState`. Nothing here allocates, locks or makes
+//! a system call beyond reading the clock; [`crate::setup`] builds what it uses.
+//!
+//! One tick: check the state → check the tracking load → pick the controller from the latest
+//! belief and choice → build its QP at the reference and solve it → integrate the set-point →
+//! guard it → the command. Any failure on the way selects a safe controller instead, and the
+//! reason is counted and recorded.
+
+use model::{JointVector, RobotModel};
+use shm_types::{Belief, CommandMode, ControllerChoice, JointCommand, JointState};
+
+use crate::config::SafeMode;
+use crate::controllers::cartesian::{self, CartesianParams, TaskError};
+use crate::controllers::grid::TargetGrid;
+use crate::controllers::limits::{LimitParams, limit_rows};
+use crate::controllers::safe::{self, Retract};
+use crate::qp::{BoxQp, ClarabelQp, JointRows, QpFailure, QpProblem, QpSolver};
+use crate::recorder::{CycleRecord, FlightRecorder};
+use crate::setpoint::{self, GuardViolation, Reference};
+
+/// The controller that produced a set-point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Active {
+    /// Cartesian controller a of the grid.
+    Cartesian {
+        /// Its index a.
+        index: u32,
+    },
+    /// The hold controller.
+    Hold,
+    /// The retract controller.
+    Retract,
+}
+
+/// Why a safe controller took over. Every variant is a counted fault.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fallback {
+    /// No belief has arrived yet.
+    NoBelief,
+    /// The latest belief is older than its limit.
+    StaleBelief {
+        /// Its age (ms).
+        age_ms: u32,
+    },
+    /// The latest belief was refused (non-finite, wrong version, inconsistent).
+    InvalidBelief,
+    /// No controller choice has arrived yet.
+    NoChoice,
+    /// The latest choice is older than its limit.
+    StaleChoice {
+        /// Its age (ms).
+        age_ms: u32,
+    },
+    /// The latest choice was refused.
+    InvalidChoice,
+    /// The chosen index names no controller of the current belief.
+    ChoiceOutOfRange {
+        /// The index.
+        index: u32,
+    },
+    /// The QP failed.
+    QpFailed(QpFailure),
+    /// The controller's set-point failed the guard and was replaced.
+    GuardRejected(GuardViolation),
+    /// The tracking error's impedance torque exceeds the load limit.
+    LoadLimit {
+        /// The first joint over its limit.
+        joint: u32,
+    },
+    /// The joint state was refused; the reference holds without it.
+    InvalidState,
+}
+
+/// Number of [`Fallback`] kinds, for per-kind counters.
+pub const FALLBACK_KINDS: usize = 11;
+
+impl Fallback {
+    /// A stable index per kind, for counters.
+    pub fn kind(&self) -> usize {
+        match self {
+            Self::NoBelief => 0,
+            Self::StaleBelief { .. } => 1,
+            Self::InvalidBelief => 2,
+            Self::NoChoice => 3,
+            Self::StaleChoice { .. } => 4,
+            Self::InvalidChoice => 5,
+            Self::ChoiceOutOfRange { .. } => 6,
+            Self::QpFailed(_) => 7,
+            Self::GuardRejected(_) => 8,
+            Self::LoadLimit { .. } => 9,
+            Self::InvalidState => 10,
+        }
+    }
+
+    /// Names of the kinds, in [`Fallback::kind`] order.
+    pub const KIND_NAMES: [&'static str; FALLBACK_KINDS] = [
+        "no_belief",
+        "stale_belief",
+        "invalid_belief",
+        "no_choice",
+        "stale_choice",
+        "invalid_choice",
+        "choice_out_of_range",
+        "qp_failed",
+        "guard_rejected",
+        "load_limit",
+        "invalid_state",
+    ];
+}
+
+/// What the cycle counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Cycles run (states answered).
+    pub cycles: u64,
+    /// Cycles under a safe controller, per [`Fallback::kind`].
+    pub fallbacks: [u64; FALLBACK_KINDS],
+    /// States missing between consecutive sequence numbers.
+    pub skipped_states: u64,
+    /// Beliefs refused on arrival.
+    pub refused_beliefs: u64,
+    /// Choices refused on arrival.
+    pub refused_choices: u64,
+    /// Cycles whose set-point the guard replaced.
+    pub guard_replacements: u64,
+    /// Times even the hold set-point failed the guard and the emergency rest was sent.
+    pub emergency_rests: u64,
+}
+
+impl Counters {
+    /// Cycles under any safe controller.
+    pub fn faulted_cycles(&self) -> u64 {
+        self.fallbacks.iter().sum()
+    }
+}
+
+/// Everything that parametrises the cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CycleParams {
+    /// The cycle time (s).
+    pub dt_s: f64,
+    /// Cartesian controller gains and regularisation.
+    pub cartesian: CartesianParams,
+    /// Limit rows.
+    pub limits: LimitParams,
+    /// A belief older than this is stale (ns).
+    pub belief_max_age_ns: u64,
+    /// A choice older than this is stale (ns).
+    pub choice_max_age_ns: u64,
+    /// Joint stiffness K of the robot's impedance controller, for the load check.
+    pub stiffness: JointVector,
+    /// Limit on |K (q_d − q)| per joint (N·m).
+    pub load_limit_nm: JointVector,
+    /// The safe controller.
+    pub safe_mode: SafeMode,
+    /// The retract controller.
+    pub retract: Retract,
+    /// Under `Hold`, switch to retract after this many faulted cycles in a row.
+    pub retract_after_cycles: Option<u64>,
+}
+
+/// The QP solver the cycle uses.
+pub enum Solver {
+    /// Our active-set solver.
+    ActiveSet(BoxQp),
+    /// clarabel (allocates once per solve).
+    Clarabel(Box<ClarabelQp>),
+}
+
+impl Solver {
+    fn solve(&mut self, problem: &QpProblem, x: &mut JointVector) -> Result<(), QpFailure> {
+        match self {
+            Self::ActiveSet(s) => s.solve(problem, x),
+            Self::Clarabel(s) => s.solve(problem, x),
+        }
+    }
+}
+
+/// The result of one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickOutput {
+    /// The command to send.
+    pub command: JointCommand,
+    /// The controller that produced it.
+    pub active: Active,
+    /// Why a safe controller was active, if it was.
+    pub fallback: Option<Fallback>,
+    /// QP solve time (ns), 0 if no QP ran.
+    pub qp_ns: u64,
+    /// Age of the belief used or checked (ns).
+    pub belief_age_ns: Option<u64>,
+    /// Age of the choice used or checked (ns).
+    pub choice_age_ns: Option<u64>,
+    /// Whether this cycle started a fault (a dump of the flight recorder is due).
+    pub fault_started: bool,
+}
+
+/// The selected Cartesian controller: its index and target.
+type Selection = (u32, nalgebra::Isometry3<f64>);
+
+/// The cycle's state, all of it preallocated.
+pub struct Cycle {
+    robot: RobotModel,
+    params: CycleParams,
+    grid: TargetGrid,
+    solver: Solver,
+    problem: QpProblem,
+    rows: [JointRows; model::MAX_DOF],
+    reference: Option<Reference>,
+    episode: u32,
+    last_state_seq: u64,
+    belief: Option<Belief>,
+    choice: Option<ControllerChoice>,
+    belief_refused: bool,
+    choice_refused: bool,
+    warm_start: JointVector,
+    faulted_in_a_row: u64,
+    command_seq: u64,
+    counters: Counters,
+    recorder: FlightRecorder,
+    clock: fn() -> u64,
+    ages: (Option<u64>, Option<u64>),
+}
+
+impl Cycle {
+    /// Assembles a cycle. `clock` returns monotonic ns; it times the QP only, never decides.
+    pub fn new(
+        robot: RobotModel,
+        params: CycleParams,
+        grid: TargetGrid,
+        solver: Solver,
+        clock: fn() -> u64,
+    ) -> Self {
+        Self {
+            problem: QpProblem::new(robot.dof()),
+            rows: [JointRows::default(); model::MAX_DOF],
+            robot,
+            params,
+            grid,
+            solver,
+            reference: None,
+            episode: 0,
+            last_state_seq: 0,
+            belief: None,
+            choice: None,
+            belief_refused: false,
+            choice_refused: false,
+            warm_start: JointVector::zeros(),
+            faulted_in_a_row: 0,
+            command_seq: 0,
+            counters: Counters::default(),
+            recorder: FlightRecorder::new(),
+            clock,
+            ages: (None, None),
+        }
+    }
+
+    /// The robot model.
+    pub fn robot(&self) -> &RobotModel {
+        &self.robot
+    }
+
+    /// The target grid.
+    pub fn grid(&self) -> &TargetGrid {
+        &self.grid
+    }
+
+    /// What has been counted.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// The flight recorder.
+    pub fn recorder(&self) -> &FlightRecorder {
+        &self.recorder
+    }
+
+    /// The flight recorder, to complete the last record with timings.
+    pub fn recorder_mut(&mut self) -> &mut FlightRecorder {
+        &mut self.recorder
+    }
+
+    /// The current reference, if the cycle has started.
+    pub fn reference(&self) -> Option<&Reference> {
+        self.reference.as_ref()
+    }
+
+    /// Offers a received belief: kept if valid and newer, else counted and, if invalid, the
+    /// belief is distrusted until a valid one arrives.
+    pub fn offer_belief(&mut self, belief: &Belief) {
+        let consistent = belief.validate().is_ok() && belief.n_joints as usize == self.robot.dof();
+        if !consistent {
+            self.counters.refused_beliefs += 1;
+            self.belief_refused = true;
+            return;
+        }
+        if self.belief.is_none_or(|b| belief.header.seq > b.header.seq) {
+            self.belief = Some(*belief);
+            self.belief_refused = false;
+        }
+    }
+
+    /// Offers a received controller choice, as [`Cycle::offer_belief`].
+    pub fn offer_choice(&mut self, choice: &ControllerChoice) {
+        if choice.validate().is_err() {
+            self.counters.refused_choices += 1;
+            self.choice_refused = true;
+            return;
+        }
+        if self.choice.is_none_or(|c| choice.header.seq > c.header.seq) {
+            self.choice = Some(*choice);
+            self.choice_refused = false;
+        }
+    }
+
+    /// Runs one cycle for `state`. Returns `None` only if the state is refused before any
+    /// reference exists (nothing safe to command yet).
+    pub fn tick(&mut self, state: &JointState) -> Option<TickOutput> {
+        let start_ns = (self.clock)();
+        let dof = self.robot.dof();
+        let state_ok = state.validate().is_ok() && state.n_joints as usize == dof;
+        let q_measured = self.robot.joint_vector(state.q());
+        if state_ok {
+            self.track_sequence(state, &q_measured);
+        }
+        let reference = self.reference?;
+        self.counters.cycles += 1;
+        limit_rows(
+            &self.robot,
+            &self.params.limits,
+            &reference.q_rad,
+            &reference.qd_rad_s,
+            &mut self.rows[..dof],
+        );
+        self.ages = (None, None);
+        let plan = if state_ok {
+            self.load_check(&reference, &q_measured)
+                .and_then(|()| self.select(state))
+        } else {
+            Err(Fallback::InvalidState)
+        };
+        let mut qp_ns = 0;
+        let (mut active, mut fallback, mut task_error, mut qdd) = match plan {
+            Ok((index, target)) => match self.solve_cartesian(&reference, &target, &mut qp_ns) {
+                Ok((qdd, error)) => (Active::Cartesian { index }, None, error, qdd),
+                Err(failure) => {
+                    let (active, qdd) = self.safe_acceleration(&reference);
+                    (
+                        active,
+                        Some(Fallback::QpFailed(failure)),
+                        TaskError::default(),
+                        qdd,
+                    )
+                }
+            },
+            Err(reason) => {
+                let (active, qdd) = self.safe_acceleration(&reference);
+                (active, Some(reason), TaskError::default(), qdd)
+            }
+        };
+        let mut next = reference.integrated(&qdd, self.params.dt_s);
+        if let Err(violation) = setpoint::check(&self.robot, &next) {
+            self.counters.guard_replacements += 1;
+            fallback = Some(Fallback::GuardRejected(violation));
+            active = Active::Hold;
+            task_error = TaskError::default();
+            qdd = safe::hold(&reference, self.params.dt_s, &self.rows[..dof], dof);
+            next = reference.integrated(&qdd, self.params.dt_s);
+            if setpoint::check(&self.robot, &next).is_err() {
+                self.counters.emergency_rests += 1;
+                next = setpoint::emergency_rest(&self.robot, &reference.q_rad);
+            }
+        }
+        self.reference = Some(next);
+        let fault_started = self.count_fallback(fallback);
+        let command = self.command(state, &next, fallback.is_some());
+        self.recorder.push(CycleRecord {
+            state_seq: state.header.seq,
+            stamp_ns: state.header.stamp_ns,
+            active,
+            fallback,
+            q_measured,
+            reference: next,
+            task_error: task_error.error,
+            qp_ns,
+            compute_ns: (self.clock)().saturating_sub(start_ns),
+        });
+        Some(TickOutput {
+            command,
+            active,
+            fallback,
+            qp_ns,
+            belief_age_ns: self.ages.0,
+            choice_age_ns: self.ages.1,
+            fault_started,
+        })
+    }
+
+    /// Starts or restarts the reference at the measured pose on the first state and on every
+    /// new episode, and counts skipped states.
+    fn track_sequence(&mut self, state: &JointState, q_measured: &JointVector) {
+        let restart = self.reference.is_none() || state.episode != self.episode;
+        if restart {
+            self.reference = Some(setpoint::emergency_rest(&self.robot, q_measured));
+            self.episode = state.episode;
+            self.warm_start = JointVector::zeros();
+        } else if state.header.seq > self.last_state_seq + 1 {
+            self.counters.skipped_states += state.header.seq - self.last_state_seq - 1;
+        }
+        self.last_state_seq = state.header.seq;
+    }
+
+    /// The impedance torque of the tracking error must stay within the load limit.
+    fn load_check(&self, reference: &Reference, q_measured: &JointVector) -> Result<(), Fallback> {
+        for i in 0..self.robot.dof() {
+            let torque = self.params.stiffness[i] * (reference.q_rad[i] - q_measured[i]);
+            if torque.abs() > self.params.load_limit_nm[i] {
+                return Err(Fallback::LoadLimit { joint: i as u32 });
+            }
+        }
+        Ok(())
+    }
+
+    /// The Cartesian controller the latest belief and choice select, or why there is none.
+    fn select(&mut self, state: &JointState) -> Result<Selection, Fallback> {
+        if self.belief_refused {
+            return Err(Fallback::InvalidBelief);
+        }
+        let belief = self.belief.ok_or(Fallback::NoBelief)?;
+        let belief_age = state.header.stamp_ns.saturating_sub(belief.header.stamp_ns);
+        self.ages.0 = Some(belief_age);
+        if belief_age > self.params.belief_max_age_ns {
+            return Err(Fallback::StaleBelief {
+                age_ms: (belief_age / 1_000_000).min(u64::from(u32::MAX)) as u32,
+            });
+        }
+        if self.choice_refused {
+            return Err(Fallback::InvalidChoice);
+        }
+        let choice = self.choice.ok_or(Fallback::NoChoice)?;
+        let choice_age = state.header.stamp_ns.saturating_sub(choice.header.stamp_ns);
+        self.ages.1 = Some(choice_age);
+        if choice_age > self.params.choice_max_age_ns {
+            return Err(Fallback::StaleChoice {
+                age_ms: (choice_age / 1_000_000).min(u64::from(u32::MAX)) as u32,
+            });
+        }
+        let index = choice.controller_index;
+        let expected = self.grid.n_controllers(belief.components().len());
+        if choice.n_controllers as usize != expected {
+            return Err(Fallback::ChoiceOutOfRange { index });
+        }
+        let target = self
+            .grid
+            .target(&belief, index)
+            .map_err(|_| Fallback::ChoiceOutOfRange { index })?;
+        Ok((index, target))
+    }
+
+    /// Builds and solves the Cartesian controller's QP at the reference.
+    fn solve_cartesian(
+        &mut self,
+        reference: &Reference,
+        target: &nalgebra::Isometry3<f64>,
+        qp_ns: &mut u64,
+    ) -> Result<(JointVector, TaskError), QpFailure> {
+        let poses = self.robot.forward(&reference.q_rad);
+        let error = cartesian::build_cost(
+            &self.robot,
+            &self.params.cartesian,
+            &poses,
+            &reference.q_rad,
+            &reference.qd_rad_s,
+            target,
+            &mut self.problem,
+        );
+        self.problem.rows = self.rows;
+        let mut x = self.warm_start;
+        let start = (self.clock)();
+        let result = self.solver.solve(&self.problem, &mut x);
+        *qp_ns = (self.clock)().saturating_sub(start);
+        result?;
+        self.warm_start = x;
+        Ok((x, error))
+    }
+
+    /// The safe controller's acceleration: hold, or retract when configured or when a hold has
+    /// lasted long enough.
+    fn safe_acceleration(&self, reference: &Reference) -> (Active, JointVector) {
+        let dof = self.robot.dof();
+        let rows = &self.rows[..dof];
+        let retract = match self.params.safe_mode {
+            SafeMode::Retract => true,
+            SafeMode::Hold => self
+                .params
+                .retract_after_cycles
+                .is_some_and(|n| self.faulted_in_a_row >= n),
+        };
+        if retract {
+            let qdd = self
+                .params
+                .retract
+                .acceleration(reference, self.params.dt_s, rows, dof);
+            (Active::Retract, qdd)
+        } else {
+            (
+                Active::Hold,
+                safe::hold(reference, self.params.dt_s, rows, dof),
+            )
+        }
+    }
+
+    /// Counts the cycle's fallback; returns whether it starts a run of faulted cycles.
+    fn count_fallback(&mut self, fallback: Option<Fallback>) -> bool {
+        match fallback {
+            Some(reason) => {
+                self.counters.fallbacks[reason.kind()] += 1;
+                self.faulted_in_a_row += 1;
+                self.faulted_in_a_row == 1
+            }
+            None => {
+                self.faulted_in_a_row = 0;
+                false
+            }
+        }
+    }
+
+    fn command(&mut self, state: &JointState, next: &Reference, safe: bool) -> JointCommand {
+        self.command_seq += 1;
+        let dof = self.robot.dof();
+        let mode = if safe {
+            CommandMode::Safe
+        } else {
+            CommandMode::Track
+        };
+        let mut command = JointCommand::zeroed();
+        command.header = shm_types::MsgHeader::new(
+            shm_types::MessageKind::JointCommand,
+            self.command_seq,
+            state.header.stamp_ns,
+        );
+        command.answers_seq = state.header.seq;
+        command.n_joints = dof as u32;
+        command.mode = mode as u32;
+        command.q_d_rad[..dof].copy_from_slice(&next.q_rad.as_slice()[..dof]);
+        command.qd_d_rad_s[..dof].copy_from_slice(&next.qd_rad_s.as_slice()[..dof]);
+        command.qdd_d_rad_s2[..dof].copy_from_slice(&next.qdd_rad_s2.as_slice()[..dof]);
+        command
+    }
+}
