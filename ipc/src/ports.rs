@@ -62,6 +62,9 @@ impl Ipc {
             prefix: prefix.to_string(),
             source,
         })?;
+        // iceoryx2 warnings print whole port structures; errors are what an operator needs.
+        // IOX2_LOG_LEVEL (trace, debug, info, warn, error, fatal) overrides this.
+        set_log_level_from_env_or(LogLevel::Error);
         let name = NodeName::new(node_name).map_err(|e| refused("name node", node_name, e))?;
         // An explicit default config: the same values iceoryx2 falls back to, without the
         // warning it prints when it finds no config file.

@@ -90,26 +90,27 @@ impl Waker {
             while monotonic_ns() < give_up {
                 if let Some(arrival) = self.take_newest(ports) {
                     self.counters.by_poll += 1;
-                    // Consume the notifications the poll made unnecessary.
-                    let _ = ports.state_ready.try_wait_all(|_| {});
-                    return Some(self.arrived(arrival));
+                    return Some(self.arrived(ports, arrival));
                 }
                 std::hint::spin_loop();
             }
             self.counters.poll_windows_missed += 1;
         }
         if let Some(arrival) = self.take_newest(ports) {
-            return Some(self.arrived(arrival));
+            return Some(self.arrived(ports, arrival));
         }
         let _ = ports.state_ready.timed_wait_all(|_| {}, EVENT_TIMEOUT);
         let arrival = self.take_newest(ports)?;
         self.counters.by_event += 1;
-        Some(self.arrived(arrival))
+        Some(self.arrived(ports, arrival))
     }
 
     /// Anchors the next due time on the state's publication stamp when it is on this host's
     /// monotonic clock (real-time hardware roles), else on the time it was received.
-    fn arrived(&mut self, arrival: Arrival) -> Arrival {
+    fn arrived(&mut self, ports: &RtPorts, arrival: Arrival) -> Arrival {
+        // Consume the notifications of the states just taken, so they neither wake the next
+        // wait early nor fill the event socket.
+        let _ = ports.state_ready.try_wait_all(|_| {});
         let stamp = arrival.state.header.stamp_ns;
         let on_our_clock =
             stamp <= arrival.received_ns && arrival.received_ns - stamp < self.params.period_ns;

@@ -1,0 +1,201 @@
+//! Zero heap allocations per cycle in steady state, over the full path: the iceoryx2 receive of
+//! the state, belief and choice, the tick with its QP solve, the sends of the command, its
+//! notification and the step record, the histograms, health and fault-dump hand-over.
+//!
+//! A counting global allocator counts only on threads that switch counting on, and this test
+//! switches it on around the RT side alone: the simulated world, which plays the robot, and the
+//! test's own publishers are outside the count.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use common::*;
+use ipc::{Ipc, Notifier, Publisher, Subscriber};
+use rt_loop::config::{QpBackend, RtConfig, WakeMode};
+use rt_loop::process::{LoopParams, RtProcess};
+use rt_loop::setup::{self, RtPorts};
+use rt_loop::wake::WakeParams;
+use shm_types::{Belief, Channel, ControllerChoice, JointCommand, JointState, StepRecord};
+
+struct CountingAllocator;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// Allocations made by `f` on this thread.
+fn counted(f: impl FnOnce()) -> u64 {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+/// The robot's side of the channels, and the estimator's and policy's inputs.
+struct Peers {
+    _ipc: Ipc,
+    state: Publisher<JointState>,
+    state_ready: Notifier,
+    command: Subscriber<JointCommand>,
+    records: Subscriber<StepRecord>,
+    belief: Publisher<Belief>,
+    choice: Publisher<ControllerChoice>,
+}
+
+impl Peers {
+    fn open(prefix: &str) -> Self {
+        let ipc = Ipc::new("alloc-test-peers", prefix).unwrap();
+        Self {
+            state: ipc.publisher(Channel::JointState).unwrap(),
+            state_ready: ipc.notifier(Channel::JointStateReady).unwrap(),
+            command: ipc.subscriber(Channel::JointCommand).unwrap(),
+            records: ipc.subscriber(Channel::StepRecord).unwrap(),
+            belief: ipc.publisher(Channel::Belief).unwrap(),
+            choice: ipc.publisher(Channel::ControllerChoice).unwrap(),
+            _ipc: ipc,
+        }
+    }
+}
+
+/// Runs `cycles` cycles of the process against the world, with the estimator silent during
+/// `silent` (so the cycle falls back to hold and hands a fault dump over), and returns the
+/// allocations counted on the RT side.
+fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>) -> (u64, u64) {
+    let prefix = system_prefix(match wake {
+        WakeMode::Event => "ev",
+        WakeMode::Poll => "po",
+    });
+    let task = cube_task();
+    let config = RtConfig {
+        qp_solver: qp,
+        ..RtConfig::default()
+    };
+    let cycle = setup::build_cycle(&task, &config).unwrap();
+    let ports = RtPorts::open(&prefix).unwrap();
+    let peers = Peers::open(&prefix);
+    let output_dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&output_dir).unwrap();
+    let params = LoopParams {
+        wake: WakeParams {
+            mode: wake,
+            period_ns: 100_000,
+            margin_ns: 50_000,
+            window_ns: 2_000_000,
+        },
+        deadline_ns: 1_000_000,
+        health_every_cycles: 40,
+        max_cycles: None,
+        output_dir,
+    };
+    let mut process = RtProcess::new(cycle, ports, params);
+    let mut world = Lockstep::new(&config);
+    let cube = task.prior.modes[0].mean.isometry();
+    let warm_up = 300;
+    let mut allocations = 0;
+    for k in 0..warm_up + cycles {
+        // Simulated time stamps, 5 ms apart, as a lockstep simulator gives them.
+        let state = world.measure();
+        let in_silence = silent.contains(&k.saturating_sub(warm_up));
+        if k % 4 == 0 && !in_silence {
+            let n = 10;
+            let b = belief(&[cube, cube], k + 1, state.header.stamp_ns, 7);
+            peers.belief.send_copy(b).unwrap();
+            peers
+                .choice
+                .send_copy(choice(
+                    (k / 50 % n) as u32,
+                    n as u32,
+                    k + 1,
+                    state.header.stamp_ns,
+                ))
+                .unwrap();
+        }
+        peers.state.send_copy(state).unwrap();
+        peers.state_ready.notify().unwrap();
+        let made = counted(|| assert!(process.step_once(), "a state was waiting"));
+        if k >= warm_up {
+            allocations += made;
+        }
+        let mut command = None;
+        while let Some(sample) = peers.command.receive().unwrap() {
+            command = Some(*sample.payload());
+        }
+        while peers.records.receive().unwrap().is_some() {}
+        world.apply(&command.expect("every state is answered"));
+    }
+    let c = process.cycle().counters();
+    assert_eq!(c.cycles, warm_up + cycles);
+    assert!(
+        c.faulted_cycles() > 0 || silent.is_empty(),
+        "the silent stretch faulted"
+    );
+    process.shutdown();
+    (allocations, process.counters().dumps_written)
+}
+
+fn system_prefix(label: &str) -> String {
+    format!("alloc{}{label}", std::process::id())
+}
+
+#[test]
+fn ten_thousand_cycles_do_not_allocate() {
+    let (event_allocations, dumps) =
+        run(QpBackend::ActiveSet, WakeMode::Event, 10_000, 4_000..4_100);
+    println!(
+        "event wake-up: {event_allocations} allocations in 10000 cycles, {dumps} fault dumps handed over"
+    );
+    assert_eq!(event_allocations, 0);
+    assert!(dumps >= 1, "the fault dump path ran");
+    let (poll_allocations, _) = run(QpBackend::ActiveSet, WakeMode::Poll, 2_000, 0..0);
+    println!("poll wake-up: {poll_allocations} allocations in 2000 cycles");
+    assert_eq!(poll_allocations, 0);
+}
+
+/// Why clarabel is not the default: it allocates in every solve (its timers), as measured in
+/// `dependencies-measured.md`. If a release stops doing so, this test says so.
+#[test]
+fn the_clarabel_backend_allocates_in_every_solve() {
+    let (allocations, _) = run(QpBackend::Clarabel, WakeMode::Event, 500, 0..0);
+    println!("clarabel: {allocations} allocations in 500 cycles");
+    assert!(
+        allocations >= 500,
+        "clarabel allocated {allocations} times in 500 solves"
+    );
+}
