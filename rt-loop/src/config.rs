@@ -236,10 +236,10 @@ impl RtConfig {
         if self.retract_after_s.is_some_and(|t| !positive(t)) {
             return Err(invalid("retract_after_s", "a time > 0"));
         }
-        if let Some(limits) = &self.load_limit_nm {
-            if limits.iter().any(|v| !positive(*v)) {
-                return Err(invalid("load_limit_nm", "torques > 0"));
-            }
+        if let Some(limits) = &self.load_limit_nm
+            && limits.iter().any(|v| !positive(*v))
+        {
+            return Err(invalid("load_limit_nm", "torques > 0"));
         }
         Ok(())
     }

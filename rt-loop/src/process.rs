@@ -266,13 +266,17 @@ impl RtProcess {
             .map(|(name, n)| format!("{name} {n}"))
             .collect();
         let [p50, p99, p999, _, max] = timing::percentiles_us(&self.histograms.state_to_command);
+        let w = self.waker.counters();
         format!(
-            "cycles {}, deadline misses {}, skipped states {}, faulted cycles {} [{}], state→command p50 {p50:.1} µs p99 {p99:.1} µs p99.9 {p999:.1} µs max {max:.1} µs",
+            "cycles {}, deadline misses {}, skipped states {}, faulted cycles {} [{}], state→command p50 {p50:.1} µs p99 {p99:.1} µs p99.9 {p999:.1} µs max {max:.1} µs, woken by poll {} by event {} (poll windows missed {})",
             c.cycles,
             self.counters.deadline_misses,
             c.skipped_states,
             c.faulted_cycles(),
-            faults.join(", ")
+            faults.join(", "),
+            w.by_poll,
+            w.by_event,
+            w.poll_windows_missed
         )
     }
 

@@ -280,6 +280,11 @@ impl Cycle {
         &mut self.recorder
     }
 
+    /// The QP built in the last cycle that ran a Cartesian controller.
+    pub fn last_problem(&self) -> &QpProblem {
+        &self.problem
+    }
+
     /// The current reference, if the cycle has started.
     pub fn reference(&self) -> Option<&Reference> {
         self.reference.as_ref()

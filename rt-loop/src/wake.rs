@@ -8,6 +8,10 @@
 //!   arrives or `window` after it was due; then fall back to the event. This trades a little CPU
 //!   (the margin, every cycle) for the poll's sub-microsecond wake-up.
 //!
+//! The due time follows the hardware role's schedule, not its last arrival: an early arrival
+//! moves the schedule earlier at once, a late one only by a sixteenth of its lateness. One state
+//! delayed by a hiccup then does not make the waker sleep through the next, punctual one.
+//!
 //! See docs/decisions/0006-wake-up.md for the measurements.
 
 use std::time::Duration;
@@ -61,7 +65,7 @@ pub struct WakeCounters {
 /// Waits for states.
 pub struct Waker {
     params: WakeParams,
-    last_arrival_ns: Option<u64>,
+    next_due_ns: Option<u64>,
     counters: WakeCounters,
 }
 
@@ -70,7 +74,7 @@ impl Waker {
     pub fn new(params: WakeParams) -> Self {
         Self {
             params,
-            last_arrival_ns: None,
+            next_due_ns: None,
             counters: WakeCounters::default(),
         }
     }
@@ -83,8 +87,7 @@ impl Waker {
     /// Waits for the next state; `None` after an event timeout (the caller checks for
     /// termination and calls again).
     pub fn next_state(&mut self, ports: &RtPorts) -> Option<Arrival> {
-        if let (WakeMode::Poll, Some(last)) = (self.params.mode, self.last_arrival_ns) {
-            let due = last + self.params.period_ns;
+        if let (WakeMode::Poll, Some(due)) = (self.params.mode, self.next_due_ns) {
             sleep_until_ns(due.saturating_sub(self.params.margin_ns));
             let give_up = due + self.params.window_ns;
             while monotonic_ns() < give_up {
@@ -114,11 +117,12 @@ impl Waker {
         let stamp = arrival.state.header.stamp_ns;
         let on_our_clock =
             stamp <= arrival.received_ns && arrival.received_ns - stamp < self.params.period_ns;
-        self.last_arrival_ns = Some(if on_our_clock {
+        let at = if on_our_clock {
             stamp
         } else {
             arrival.received_ns
-        });
+        };
+        self.next_due_ns = Some(next_due(self.next_due_ns, at, self.params.period_ns));
         arrival
     }
 
@@ -144,5 +148,32 @@ impl Waker {
             received_ns: monotonic_ns(),
             skipped: count.saturating_sub(1),
         })
+    }
+}
+
+/// The next due time after an arrival `at`, given the previous due time.
+fn next_due(previous_due: Option<u64>, at: u64, period: u64) -> u64 {
+    match previous_due {
+        Some(due) if at >= due && at - due < period => due + period + (at - due) / 16,
+        // Early (the schedule is earlier than thought), far behind, or the first arrival.
+        _ => at + period,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_due;
+
+    #[test]
+    fn a_late_arrival_barely_moves_the_schedule() {
+        let period = 5_000_000;
+        let due = next_due(None, 1_000_000, period);
+        assert_eq!(due, 6_000_000);
+        // 2 ms late: the next state is still expected on the old schedule, plus 125 µs.
+        assert_eq!(next_due(Some(due), 8_000_000, period), 11_125_000);
+        // Early: the schedule moves to it.
+        assert_eq!(next_due(Some(due), 5_900_000, period), 10_900_000);
+        // Missed states (more than a period late): start over from the arrival.
+        assert_eq!(next_due(Some(due), 20_000_000, period), 25_000_000);
     }
 }

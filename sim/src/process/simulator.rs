@@ -137,7 +137,7 @@ impl Simulator {
     pub fn run(&mut self) -> Result<SimCounters, SimError> {
         let period_ns = (self.world.dt_s() * NS_PER_S as f64).round() as u64;
         let mut deadline_ns = monotonic_ns();
-        self.publish_state(self.stamp_ns(deadline_ns))?;
+        self.publish_state()?;
         while !self.finished() {
             deadline_ns += period_ns;
             match self.config.pacing {
@@ -147,7 +147,7 @@ impl Simulator {
             if !self.handle_control() {
                 self.advance();
             }
-            self.publish_state(self.stamp_ns(deadline_ns))?;
+            self.publish_state()?;
         }
         self.publish_health(ProcessState::Stopping);
         Ok(self.counters)
@@ -166,10 +166,11 @@ impl Simulator {
                 .is_some_and(|max| self.counters.steps >= max)
     }
 
-    /// The hardware clock: the monotonic clock in real time, simulated time in lockstep.
-    fn stamp_ns(&self, now_ns: u64) -> u64 {
+    /// The hardware clock. In real time: CLOCK_MONOTONIC when the state is published, as a
+    /// hardware bridge stamps a reading when its packet arrives. In lockstep: simulated time.
+    fn stamp_ns(&self) -> u64 {
         match self.config.pacing {
-            Pacing::RealTime => now_ns,
+            Pacing::RealTime => monotonic_ns(),
             Pacing::Lockstep => (self.seq as f64 * self.world.dt_s() * NS_PER_S as f64) as u64,
         }
     }
@@ -288,12 +289,14 @@ impl Simulator {
         }
     }
 
-    fn publish_state(&mut self, stamp_ns: u64) -> Result<(), SimError> {
+    /// Publishes the state of the current step, its notification, and its ground truth. The
+    /// stamp is taken last, right before the state is sent.
+    fn publish_state(&mut self) -> Result<(), SimError> {
         self.seq += 1;
         let tau = self.measured_torque();
         let stamp = StateStamp {
             seq: self.seq,
-            stamp_ns,
+            stamp_ns: 0,
             episode: self.episode,
         };
         let mut state = measure::joint_state(
@@ -307,11 +310,14 @@ impl Simulator {
         if self.following == Following::Holding {
             state.flags |= JointStateFlags::HOLDING_NO_COMMAND;
         }
-        let truth = self.ground_truth(stamp_ns);
+        let mut truth = self.ground_truth();
         truth.validate().map_err(SimError::State)?;
+        let stamp_ns = self.stamp_ns();
+        state.header.stamp_ns = stamp_ns;
+        truth.header.stamp_ns = stamp_ns;
         self.send(|p| p.state.send_copy(state).map(drop));
-        self.send(|p| p.truth.send_copy(truth).map(drop));
         self.send(|p| p.state_ready.notify().map(drop));
+        self.send(|p| p.truth.send_copy(truth).map(drop));
         if self.seq.is_multiple_of(HEALTH_EVERY_STEPS) {
             let state = match self.following {
                 Following::Holding => ProcessState::Degraded,
@@ -344,14 +350,14 @@ impl Simulator {
             + terms.feedforward_nm
     }
 
-    fn ground_truth(&self, stamp_ns: u64) -> GroundTruth {
+    fn ground_truth(&self) -> GroundTruth {
         let dof = self.world.robot().dof();
         let pose = self.world.object_pose();
         let (linvel, angvel) = self.world.object_velocity();
         let q = self.world.robot_q();
         let qd = self.world.robot_qd();
         let mut truth = GroundTruth::zeroed();
-        truth.header = MsgHeader::new(MessageKind::GroundTruth, self.seq, stamp_ns);
+        truth.header = MsgHeader::new(MessageKind::GroundTruth, self.seq, 0);
         truth.episode = self.episode;
         truth.n_joints = dof as u32;
         truth
