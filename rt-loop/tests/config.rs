@@ -100,3 +100,11 @@ fn the_command_line_overrides_the_file() {
         assert!(err.contains(reason), "{bad:?}: {err}");
     }
 }
+
+#[test]
+fn the_shipped_example_configuration_is_valid() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../deploy/proprio.example.toml");
+    let config = RtConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(config.cpu_core, Some(1));
+    assert_eq!(config.wake, WakeMode::Poll);
+}
