@@ -7,6 +7,7 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 
 use ipc::clock::monotonic_ns;
@@ -57,6 +58,7 @@ pub struct RtProcess {
     counters: ProcessCounters,
     dump_slot: Arc<DumpSlot>,
     dump_writer: Option<JoinHandle<()>>,
+    stop_dump_writer: Arc<AtomicBool>,
     health_seq: u64,
     last_received_ns: Option<u64>,
 }
@@ -65,8 +67,10 @@ impl RtProcess {
     /// Assembles the process from what setup built, and starts the dump writer thread.
     pub fn new(cycle: Cycle, ports: RtPorts, params: LoopParams) -> Self {
         let dump_slot = DumpSlot::new();
+        let stop_dump_writer = Arc::new(AtomicBool::new(false));
         let dump_writer = Some(spawn_dump_writer(
             Arc::clone(&dump_slot),
+            Arc::clone(&stop_dump_writer),
             params.output_dir.clone(),
         ));
         Self {
@@ -78,6 +82,7 @@ impl RtProcess {
             counters: ProcessCounters::default(),
             dump_slot,
             dump_writer,
+            stop_dump_writer,
             health_seq: 0,
             last_received_ns: None,
         }
@@ -282,19 +287,19 @@ impl RtProcess {
 
     /// Stops the dump writer after it has written what is pending.
     pub fn shutdown(&mut self) {
-        signals::request_termination();
+        self.stop_dump_writer.store(true, Ordering::SeqCst);
         if let Some(writer) = self.dump_writer.take() {
             let _ = writer.join();
         }
     }
 }
 
-fn spawn_dump_writer(slot: Arc<DumpSlot>, dir: PathBuf) -> JoinHandle<()> {
+fn spawn_dump_writer(slot: Arc<DumpSlot>, stop: Arc<AtomicBool>, dir: PathBuf) -> JoinHandle<()> {
     std::thread::Builder::new()
         .name("fault-dump".to_string())
         .spawn(move || {
             loop {
-                let stopping = signals::termination_requested();
+                let stopping = stop.load(Ordering::SeqCst);
                 if let Some((records, reason)) = slot.take() {
                     match write_dump(&dir, &records, reason) {
                         Ok(path) => eprintln!("proprio-rt-loop: fault {reason:?}: flight recorder written to {}", path.display()),

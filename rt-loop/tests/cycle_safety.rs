@@ -236,3 +236,52 @@ fn the_load_limit_is_a_fault() {
     assert_eq!(out.fallback, Some(Fallback::LoadLimit { joint: 1 }));
     assert_eq!(out.active, Active::Hold);
 }
+
+#[test]
+fn retract_moves_to_the_safe_pose_and_hold_can_hand_over_to_it() {
+    let config = RtConfig {
+        safe_controller: rt_loop::config::SafeMode::Hold,
+        retract_after_s: Some(0.5),
+        ..RtConfig::default()
+    };
+    let mut run = Lockstep::new(&config);
+    let q_safe = run.world.robot_q();
+    let mut displaced = q_safe;
+    displaced[0] += 0.4;
+    displaced[3] -= 0.3;
+    run.world.set_robot_state(&displaced, &JointVector::zeros());
+    // No belief ever arrives: hold first, then retract after 0.5 s.
+    let first = run.step();
+    assert_eq!(
+        (first.active, first.fallback),
+        (Active::Hold, Some(Fallback::NoBelief))
+    );
+    let mut retracting = 0;
+    let mut peak_speed = 0.0f64;
+    for _ in 0..1200 {
+        let out = run.step();
+        if out.active == Active::Retract {
+            retracting += 1;
+        }
+        peak_speed = peak_speed.max(
+            out.command
+                .qd_d_rad_s
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs())),
+        );
+    }
+    let reference = run.cycle.reference().unwrap();
+    let remaining = (reference.q_rad - q_safe).amax();
+    assert!(
+        retracting > 1000,
+        "retract took over after the hold ({retracting} cycles)"
+    );
+    assert!(
+        remaining < 0.01,
+        "the reference reached the safe pose ({remaining} rad left)"
+    );
+    assert!(
+        peak_speed <= 0.5 + 1e-9,
+        "retract keeps its speed cap ({peak_speed} rad/s)"
+    );
+}

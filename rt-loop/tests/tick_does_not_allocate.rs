@@ -22,15 +22,16 @@ use shm_types::{Belief, Channel, ControllerChoice, JointCommand, JointState, Ste
 
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
 thread_local! {
+    /// Whether this thread counts its allocations, and how many it counted. Both per thread, so
+    /// that concurrent tests cannot add to each other's counts.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
 }
 
 fn count() {
     if COUNTING.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
     }
 }
 
@@ -61,11 +62,11 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 /// Allocations made by `f` on this thread.
 fn counted(f: impl FnOnce()) -> u64 {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(Cell::get);
     COUNTING.with(|c| c.set(true));
     f();
     COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    ALLOCATIONS.with(Cell::get) - before
 }
 
 /// The robot's side of the channels, and the estimator's and policy's inputs.
@@ -170,8 +171,14 @@ fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>)
     (allocations, process.counters().dumps_written)
 }
 
+/// A prefix of its own for every run, so that concurrent tests share no service: a peer joining
+/// a service makes iceoryx2 set up the connection lazily, inside the next receive or send, which
+/// allocates (once per new peer, not per cycle; see docs/decisions/0005). The warm-up absorbs
+/// those of this test's own peers.
 fn system_prefix(label: &str) -> String {
-    format!("alloc{}{label}", std::process::id())
+    static RUNS: AtomicU64 = AtomicU64::new(0);
+    let run = RUNS.fetch_add(1, Ordering::Relaxed);
+    format!("alloc{}x{run}{label}", std::process::id())
 }
 
 #[test]
