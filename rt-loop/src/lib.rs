@@ -15,6 +15,7 @@
 pub mod cli;
 pub mod config;
 pub mod controllers;
+pub mod faults;
 pub mod os;
 pub mod process;
 pub mod qp;
