@@ -13,9 +13,10 @@ pub mod measure;
 pub mod noise;
 pub mod prior;
 pub mod process;
-mod scene;
+pub mod scene;
 pub mod world;
 
 pub use impedance::{ImpedanceGains, ImpedanceTerms, Setpoint};
 pub use noise::OuProcess;
-pub use world::{World, WorldSnapshot};
+pub use scene::Parts;
+pub use world::{World, WorldSnapshot, WorldState};

@@ -21,9 +21,27 @@ pub struct Physics {
     pub(crate) ccd: CCDSolver,
 }
 
+/// Which parts of the task a world holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Parts {
+    /// The arm, the fixtures and the object.
+    Everything,
+    /// The fixtures and the object: the object's motion when the arm cannot touch it.
+    ObjectAndScene,
+}
+
 /// Where the robot and the object live in the rapier sets.
 #[derive(Clone, Copy, Debug)]
 pub struct Handles {
+    /// The arm, unless the world holds only the object and the scene.
+    pub arm: Option<ArmHandles>,
+    /// The manipulated object.
+    pub object: RigidBodyHandle,
+}
+
+/// Where the arm lives in the rapier sets.
+#[derive(Clone, Copy, Debug)]
+pub struct ArmHandles {
     /// The fixed base body.
     pub base: RigidBodyHandle,
     /// One body per moving link (first `dof` entries valid).
@@ -36,8 +54,6 @@ pub struct Handles {
     pub dof_index: [usize; MAX_DOF],
     /// Axis (in rapier's 6-D spatial layout) of each joint's coordinate.
     pub spatial_axis: [usize; MAX_DOF],
-    /// The manipulated object.
-    pub object: RigidBodyHandle,
 }
 
 /// Collision group of everything that is not part of the arm.
@@ -45,7 +61,7 @@ const SCENE_GROUP: Group = Group::GROUP_32;
 
 /// Builds the scene with the robot at the task's initial configuration and the object at the
 /// first prior mode's mean.
-pub fn build(task: &Task, robot: &RobotModel) -> (Physics, Handles) {
+pub fn build(task: &Task, robot: &RobotModel, parts: Parts) -> (Physics, Handles) {
     let mut physics = Physics {
         bodies: RigidBodySet::new(),
         colliders: ColliderSet::new(),
@@ -57,29 +73,15 @@ pub fn build(task: &Task, robot: &RobotModel) -> (Physics, Handles) {
         narrow_phase: NarrowPhase::new(),
         ccd: CCDSolver::new(),
     };
-    let groups = arm_groups(task, robot);
-    let base = physics.bodies.insert(
-        RigidBodyBuilder::fixed()
-            .pose(convert::pose(robot.pose_world_base()))
-            .build(),
-    );
-    physics.attach_link_colliders(base, robot.base(), groups[0], task.robot.friction);
-    let (links, multibody, link_ids, dof_index, spatial_axis) =
-        physics.build_arm(task, robot, base, &groups);
+    let arm = match parts {
+        Parts::Everything => Some(physics.add_arm(task, robot)),
+        Parts::ObjectAndScene => None,
+    };
     for fixture in &task.fixtures {
         physics.add_fixture(fixture);
     }
     let object = physics.add_object(&task.object, task);
-    let handles = Handles {
-        base,
-        links,
-        multibody,
-        link_ids,
-        dof_index,
-        spatial_axis,
-        object,
-    };
-    (physics, handles)
+    (physics, Handles { arm, object })
 }
 
 /// Collision groups of the base (entry 0) and of each moving link (entry i + 1): neighbours and
@@ -114,15 +116,18 @@ fn arm_groups(task: &Task, robot: &RobotModel) -> Vec<InteractionGroups> {
         .collect()
 }
 
-type ArmHandles = (
-    [RigidBodyHandle; MAX_DOF],
-    MultibodyIndex,
-    [usize; MAX_DOF],
-    [usize; MAX_DOF],
-    [usize; MAX_DOF],
-);
-
 impl Physics {
+    fn add_arm(&mut self, task: &Task, robot: &RobotModel) -> ArmHandles {
+        let groups = arm_groups(task, robot);
+        let base = self.bodies.insert(
+            RigidBodyBuilder::fixed()
+                .pose(convert::pose(robot.pose_world_base()))
+                .build(),
+        );
+        self.attach_link_colliders(base, robot.base(), groups[0], task.robot.friction);
+        self.build_arm(task, robot, base, &groups)
+    }
+
     fn build_arm(
         &mut self,
         task: &Task,
@@ -174,7 +179,14 @@ impl Physics {
                 JointKind::Prismatic => 0,
             };
         }
-        (links, root.multibody, link_ids, dof_index, spatial_axis)
+        ArmHandles {
+            base,
+            links,
+            multibody: root.multibody,
+            link_ids,
+            dof_index,
+            spatial_axis,
+        }
     }
 
     fn attach_link_colliders(

@@ -6,15 +6,20 @@
 //! task, set-points and random number generator, two worlds evolve bit for bit alike.
 
 use model::task::Task;
-use model::{JointKind, JointVector, MAX_DOF, RobotModel, TaskError};
+use model::{JointVector, RobotModel, TaskError};
 use nalgebra::{Isometry3, Vector3};
 use rand::Rng;
 use rapier3d::prelude::*;
 
+mod arm;
+mod state;
+
+pub use state::WorldState;
+
 use crate::convert;
-use crate::impedance::{ImpedanceGains, ImpedanceTerms, Setpoint, impedance_terms};
+use crate::impedance::{ImpedanceGains, ImpedanceTerms, Setpoint};
 use crate::noise::{OuProcess, Wrench};
-use crate::scene::{self, Handles, Physics};
+use crate::scene::{self, Handles, Parts, Physics};
 
 /// The state that is ours rather than rapier's.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,7 +62,18 @@ impl World {
 
     /// Builds the world of `task` around an already loaded and configured robot model.
     pub fn with_robot(task: &Task, robot: RobotModel) -> Self {
-        let (physics, handles) = scene::build(task, &robot);
+        Self::with_parts(task, robot, Parts::Everything)
+    }
+
+    /// The object and the fixtures of `task` without the arm: how the object moves when the arm
+    /// cannot touch it. Every robot accessor of such a world reads zero and sets nothing.
+    pub fn object_only(task: &Task, robot: RobotModel) -> Self {
+        Self::with_parts(task, robot, Parts::ObjectAndScene)
+    }
+
+    /// Builds the parts `parts` of `task`'s world.
+    pub fn with_parts(task: &Task, robot: RobotModel, parts: Parts) -> Self {
+        let (physics, handles) = scene::build(task, &robot, parts);
         let r = &task.robot;
         let gains = ImpedanceGains::uniform(
             &robot,
@@ -121,10 +137,7 @@ impl World {
     /// Advances the world by one step under `setpoint`, drawing the object noise from `rng`.
     /// Returns the impedance terms that were applied.
     pub fn step(&mut self, setpoint: &Setpoint, rng: &mut impl Rng) -> ImpedanceTerms {
-        let q = self.robot_q();
-        let poses = self.robot.forward(&q);
-        let terms = impedance_terms(&self.robot, &poses, &self.gains, setpoint);
-        self.apply_impedance(&terms, setpoint, &poses);
+        let terms = self.apply_impedance(setpoint);
         self.object_noise.step(&mut self.ours.object_wrench, rng);
         self.apply_object_wrench();
         let p = &mut self.physics;
@@ -147,51 +160,6 @@ impl World {
         terms
     }
 
-    /// Springs and damping inside the multibody; feed-forward as torque pairs on the links.
-    fn apply_impedance(
-        &mut self,
-        terms: &ImpedanceTerms,
-        setpoint: &Setpoint,
-        poses: &model::ChainPoses,
-    ) {
-        let h = self.handles;
-        let multibody = self
-            .physics
-            .multibodies
-            .get_multibody_mut(h.multibody)
-            .expect("the arm's multibody exists for the world's lifetime");
-        for i in 0..self.robot.dof() {
-            let link = multibody.link_mut(h.link_ids[i]).expect("arm link exists");
-            link.joint.set_spring(
-                h.spatial_axis[i],
-                terms.stiffness[i] as f32,
-                setpoint.q_rad[i] as f32,
-            );
-            multibody.damping_mut()[h.dof_index[i]] = terms.damping[i] as f32;
-        }
-        for handle in std::iter::once(h.base).chain(h.links[..self.robot.dof()].iter().copied()) {
-            let body = &mut self.physics.bodies[handle];
-            body.reset_forces(false);
-            body.reset_torques(false);
-        }
-        for (i, joint) in self.robot.joints().iter().enumerate() {
-            let parent = if i == 0 { h.base } else { h.links[i - 1] };
-            let along = poses.axis_world[i] * terms.feedforward_nm[i];
-            let generalized = convert::vector(&along);
-            match joint.kind {
-                JointKind::Revolute => {
-                    self.physics.bodies[h.links[i]].add_torque(generalized, true);
-                    self.physics.bodies[parent].add_torque(-generalized, true);
-                }
-                JointKind::Prismatic => {
-                    let at = convert::vector(&poses.origin_world_m[i].coords);
-                    self.physics.bodies[h.links[i]].add_force_at_point(generalized, at, true);
-                    self.physics.bodies[parent].add_force_at_point(-generalized, at, true);
-                }
-            }
-        }
-    }
-
     fn apply_object_wrench(&mut self) {
         let w = self.ours.object_wrench;
         let body = &mut self.physics.bodies[self.handles.object];
@@ -199,62 +167,6 @@ impl World {
         body.reset_torques(false);
         body.add_force(convert::vector(&Vector3::new(w[0], w[1], w[2])), true);
         body.add_torque(convert::vector(&Vector3::new(w[3], w[4], w[5])), true);
-    }
-
-    fn multibody(&self) -> &Multibody {
-        &self.physics.multibodies[self.handles.multibody]
-    }
-
-    /// True joint positions (rad or m).
-    pub fn robot_q(&self) -> JointVector {
-        let multibody = self.multibody();
-        let mut q = JointVector::zeros();
-        for i in 0..self.robot.dof() {
-            let link = multibody
-                .link(self.handles.link_ids[i])
-                .expect("arm link exists");
-            q[i] = f64::from(link.joint.coords()[self.handles.spatial_axis[i]]);
-        }
-        q
-    }
-
-    /// True joint velocities (rad/s or m/s).
-    pub fn robot_qd(&self) -> JointVector {
-        let velocities = self.multibody().generalized_velocity();
-        let mut qd = JointVector::zeros();
-        for i in 0..self.robot.dof() {
-            qd[i] = f64::from(velocities[self.handles.dof_index[i]]);
-        }
-        qd
-    }
-
-    /// Puts the arm at `q` with velocity `qd`, leaving everything else as it is.
-    pub fn set_robot_state(&mut self, q: &JointVector, qd: &JointVector) {
-        let current = self.robot_q();
-        let h = self.handles;
-        let dof = self.robot.dof();
-        let physics = &mut self.physics;
-        let multibody = physics
-            .multibodies
-            .get_multibody_mut(h.multibody)
-            .expect("the arm's multibody exists for the world's lifetime");
-        // The fixed base has no DoF, so the multibody has exactly `dof` coordinates.
-        let mut displacement = [0.0f32; MAX_DOF];
-        for i in 0..dof {
-            displacement[h.dof_index[i]] = (q[i] - current[i]) as f32;
-        }
-        multibody.apply_displacements(&displacement[..multibody.ndofs()]);
-        let mut velocity = multibody.generalized_velocity_mut();
-        for i in 0..dof {
-            velocity[h.dof_index[i]] = qd[i] as f32;
-        }
-        multibody.forward_kinematics(&physics.bodies, false);
-        multibody.update_rigid_bodies(&mut physics.bodies, true);
-    }
-
-    /// World pose of moving link `i`'s body, as rapier holds it.
-    pub fn link_pose(&self, i: usize) -> Isometry3<f64> {
-        convert::isometry(self.physics.bodies[self.handles.links[i]].position())
     }
 
     /// Pose of the object in the world.
