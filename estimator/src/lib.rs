@@ -1,1 +1,21 @@
-//! placeholder
+//! The estimator: a particle filter over contact dynamics, and the compression of its belief
+//! into a Gaussian mixture.
+//!
+//! * [`filter`]: the particle filter (propagate, weight, resample; starvation detection and
+//!   countermeasures).
+//! * [`motion`]: the motion model, which shares the arm's free-space motion and skips objects at
+//!   rest so that most particles cost almost nothing.
+//! * [`gmm`]: EM for the QGMM, k-medoids seeding, the entropy bound.
+//! * [`belief`]: the mixture as the wire contract's `Belief`.
+
+pub mod belief;
+pub mod config;
+pub mod filter;
+pub mod gmm;
+pub mod motion;
+pub mod particle;
+pub mod resample;
+pub mod touch;
+
+pub use config::EstimatorConfig;
+pub use filter::{ParticleFilter, Rejection, StepReport};

@@ -19,4 +19,11 @@ pub mod world;
 pub use impedance::{ImpedanceGains, ImpedanceTerms, Setpoint};
 pub use noise::OuProcess;
 pub use scene::Parts;
+
+/// The parts of rapier the estimator's contact tests use, re-exported so that every crate uses
+/// the one rapier build.
+pub mod rapier3d_reexport {
+    pub use rapier3d::parry::query::distance as query_distance;
+    pub use rapier3d::prelude::SharedShape;
+}
 pub use world::{World, WorldSnapshot, WorldState};

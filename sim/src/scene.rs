@@ -28,6 +28,9 @@ pub enum Parts {
     Everything,
     /// The fixtures and the object: the object's motion when the arm cannot touch it.
     ObjectAndScene,
+    /// The arm and the fixtures, with the object disabled: the arm's motion when it cannot touch
+    /// the object.
+    ArmAndScene,
 }
 
 /// Where the robot and the object live in the rapier sets.
@@ -74,13 +77,16 @@ pub fn build(task: &Task, robot: &RobotModel, parts: Parts) -> (Physics, Handles
         ccd: CCDSolver::new(),
     };
     let arm = match parts {
-        Parts::Everything => Some(physics.add_arm(task, robot)),
+        Parts::Everything | Parts::ArmAndScene => Some(physics.add_arm(task, robot)),
         Parts::ObjectAndScene => None,
     };
     for fixture in &task.fixtures {
         physics.add_fixture(fixture);
     }
     let object = physics.add_object(&task.object, task);
+    if parts == Parts::ArmAndScene {
+        physics.bodies[object].set_enabled(false);
+    }
     (physics, Handles { arm, object })
 }
 

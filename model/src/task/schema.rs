@@ -199,6 +199,9 @@ pub struct PhysicsSpec {
     /// Constraint solver iterations (rapier substeps) per step.
     #[serde(default = "default_solver_iterations")]
     pub solver_iterations: u32,
+    /// Projected Gauss–Seidel passes over the contacts within each substep.
+    #[serde(default = "default_pgs_iterations")]
+    pub pgs_iterations: u32,
     /// Gravity in the world frame (m/s²).
     #[serde(default = "default_gravity")]
     pub gravity_m_s2: [f64; 3],
@@ -209,6 +212,7 @@ impl Default for PhysicsSpec {
         Self {
             dt_s: default_dt(),
             solver_iterations: default_solver_iterations(),
+            pgs_iterations: default_pgs_iterations(),
             gravity_m_s2: default_gravity(),
         }
     }
@@ -317,6 +321,9 @@ fn default_dt() -> f64 {
 }
 fn default_solver_iterations() -> u32 {
     4
+}
+fn default_pgs_iterations() -> u32 {
+    1
 }
 fn default_gravity() -> [f64; 3] {
     [0.0, 0.0, -9.81]

@@ -76,6 +76,9 @@ impl Task {
         if !(1..=64).contains(&p.solver_iterations) {
             return Err(self.invalid("physics.solver_iterations", "an integer in 1..=64"));
         }
+        if !(1..=64).contains(&p.pgs_iterations) {
+            return Err(self.invalid("physics.pgs_iterations", "an integer in 1..=64"));
+        }
         self.all_finite("physics.gravity_m_s2", &p.gravity_m_s2)?;
         self.non_negative("encoder.sigma_deg", self.encoder.sigma_deg)?;
         let n = &self.object_noise;

@@ -86,6 +86,7 @@ impl World {
             ..IntegrationParameters::default()
         };
         integration.num_solver_iterations = task.physics.solver_iterations as usize;
+        integration.num_internal_pgs_iterations = task.physics.pgs_iterations as usize;
         // A step must depend on the state alone, not on contacts cached from an earlier pose.
         integration.contact_recycling = false;
         let ours = Ours {
@@ -117,6 +118,11 @@ impl World {
     /// The robot model the world was built with.
     pub fn robot(&self) -> &RobotModel {
         &self.robot
+    }
+
+    /// The object's Ornstein–Uhlenbeck force noise.
+    pub fn object_noise(&self) -> &OuProcess {
+        &self.object_noise
     }
 
     /// The impedance gains of the simulated controller.

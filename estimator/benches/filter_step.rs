@@ -1,0 +1,168 @@
+//! Real-time throughput of the filter on the scripted touch sequence (approach, two presses),
+//! and the GMM fit time, beside scikit-learn's GaussianMixture on the same particle sets.
+//!
+//! Prints per-step time (p50, p99, max), particle-steps per second and the ratio to the 60,000/s
+//! that 300 particles at 200 Hz require, split into the stretches out of and in contact. The
+//! particle sets are written to `target/gmm-sets.csv` for `benches/sklearn_gmm.py`, which this
+//! benchmark runs when Python is available.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::io::Write;
+use std::time::Instant;
+
+use common::TouchRun;
+use estimator::gmm::em::{EmFitter, EmSettings};
+use estimator::gmm::quaternion::tangent;
+use estimator::gmm::{Linear, Sample};
+use estimator::{EstimatorConfig, ParticleFilter};
+use hdrhistogram::Histogram;
+
+fn histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 60_000_000_000, 3).unwrap()
+}
+
+fn line(name: &str, h: &Histogram<u64>) {
+    println!(
+        "{name:<44} p50 {:>8.1} µs  p99 {:>8.1} µs  max {:>8.1} µs  (n = {})",
+        h.value_at_quantile(0.5) as f64 / 1e3,
+        h.value_at_quantile(0.99) as f64 / 1e3,
+        h.max() as f64 / 1e3,
+        h.len()
+    );
+}
+
+fn samples_of(filter: &ParticleFilter) -> Vec<Sample> {
+    let dof = filter.robot().dof();
+    filter
+        .particles()
+        .iter()
+        .map(|p| {
+            let mut linear = Linear::zeros();
+            linear.as_mut_slice()[..dof].copy_from_slice(&p.state.q_rad.as_slice()[..dof]);
+            linear.as_mut_slice()[dof..dof + 3]
+                .copy_from_slice(p.state.pose_world_object.translation.vector.as_slice());
+            Sample {
+                linear,
+                orientation: p.state.pose_world_object.rotation,
+                weight: p.log_weight.exp(),
+            }
+        })
+        .collect()
+}
+
+fn main() {
+    let particles = std::env::var("PROPRIO_PARTICLES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(300usize);
+    let config = EstimatorConfig {
+        particles,
+        ..EstimatorConfig::default()
+    };
+    let mut run = TouchRun::new(21);
+    let mut filter = ParticleFilter::new(&run.task, config).unwrap();
+    let (mut free, mut contact) = (histogram(), histogram());
+    let (mut free_ns, mut contact_ns, mut free_steps, mut contact_steps) =
+        (0u128, 0u128, 0u64, 0u64);
+    let mut counts = [0usize; 3];
+    let mut sets = Vec::new();
+    for (k, setpoint) in run.setpoints.clone().iter().enumerate() {
+        let record = run.record(setpoint);
+        let start = Instant::now();
+        let report = filter.step(&record).unwrap();
+        let ns = start.elapsed().as_nanos();
+        let c = report.counts;
+        counts[0] += c.full;
+        counts[1] += c.object_only;
+        counts[2] += c.frozen;
+        if c.full > 0 {
+            contact.record(ns as u64).unwrap();
+            contact_ns += ns;
+            contact_steps += 1;
+        } else {
+            free.record(ns as u64).unwrap();
+            free_ns += ns;
+            free_steps += 1;
+        }
+        if k % 20 == 10 {
+            sets.push(samples_of(&filter));
+        }
+        run.advance(setpoint);
+    }
+    println!(
+        "filter step, {particles} particles, scripted touch sequence ({} steps)",
+        run.setpoints.len()
+    );
+    line("step, no particle near contact", &free);
+    line("step, some particles in the full world", &contact);
+    let rate = |ns: u128, steps: u64| particles as f64 * steps as f64 / (ns as f64 * 1e-9);
+    let (free_rate, contact_rate) = (rate(free_ns, free_steps), rate(contact_ns, contact_steps));
+    let overall = rate(free_ns + contact_ns, free_steps + contact_steps);
+    println!(
+        "particle-steps per second: out of contact {free_rate:.0} ({:.2}x real time), near contact {contact_rate:.0} ({:.2}x), overall {overall:.0} ({:.2}x)",
+        free_rate / 60_000.0,
+        contact_rate / 60_000.0,
+        overall / 60_000.0
+    );
+    let total: usize = counts.iter().sum();
+    println!(
+        "particles stepped: full world {:.1}%, object alone {:.1}%, frozen at rest {:.1}%",
+        100.0 * counts[0] as f64 / total as f64,
+        100.0 * counts[1] as f64 / total as f64,
+        100.0 * counts[2] as f64 / total as f64
+    );
+
+    let dof = filter.robot().dof();
+    let mut fits = histogram();
+    let mut fitter = EmFitter::default();
+    let mut iterations = Vec::new();
+    for set in &sets {
+        let start = Instant::now();
+        let fit = fitter.fit(set, dof + 3, &EmSettings::default());
+        fits.record(start.elapsed().as_nanos() as u64).unwrap();
+        iterations.push(fit.iterations);
+    }
+    iterations.sort();
+    println!(
+        "EM iterations: median {}, max {}",
+        iterations[iterations.len() / 2],
+        iterations.last().unwrap()
+    );
+    line("GMM fit (k-medoids + EM, 2 components)", &fits);
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/gmm-sets.csv");
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let mut out = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    for (i, set) in sets.iter().enumerate() {
+        let reference = set[0].orientation;
+        for s in set {
+            let v = tangent(&s.orientation, &reference);
+            let row: Vec<String> = s
+                .linear
+                .iter()
+                .take(dof + 3)
+                .chain(v.iter())
+                .map(|x| format!("{x:.9e}"))
+                .collect();
+            writeln!(out, "{i},{:.9e},{}", s.weight, row.join(",")).unwrap();
+        }
+    }
+    drop(out);
+    let script =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("benches/sklearn_gmm.py");
+    let ours_p50_us = fits.value_at_quantile(0.5) as f64 / 1e3;
+    match std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&path)
+        .arg(format!("{ours_p50_us}"))
+        .status()
+    {
+        Ok(status) if status.success() => {}
+        other => println!(
+            "scikit-learn comparison not run ({other:?}); run: python3 {} {}",
+            script.display(),
+            path.display()
+        ),
+    }
+}

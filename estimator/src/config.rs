@@ -1,0 +1,234 @@
+//! The estimator's configuration: the `[estimator]` table of the system's TOML file.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// The `[estimator]` table.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorConfig {
+    /// Number of particles N_P. The paper uses 300.
+    pub particles: usize,
+    /// Encoder noise σ of the likelihood as a multiple of the task's encoder σ (1 or 2 in the
+    /// paper's active-localisation study).
+    pub sigma_multiplier: f64,
+    /// Resample when the effective sample size falls below this fraction of N_P.
+    pub resample_threshold: f64,
+    /// GMM components N_G. The paper uses 2.
+    pub components: usize,
+    /// EM starts from a fresh k-medoids seeding every this many steps (and after every
+    /// re-initialisation); in between from the previous step's mixture. Both are tried at a
+    /// seeding step and the likelier kept.
+    pub reseed_gmm_every_steps: u64,
+    /// Solver substeps of every world of the motion model (the task's value if absent). All its
+    /// worlds use the same, so that an arm of its own and the shared arm move alike in free space.
+    pub solver_iterations: Option<u32>,
+    /// A particle whose object is farther than this from every link, at both ends of the step
+    /// (plus what the motion in between can add), cannot be touched this step (m).
+    pub touch_margin_m: f64,
+    /// A particle's arm rejoins the shared free-space arm once within this of it (rad).
+    pub rejoin_tolerance_rad: f64,
+    /// An object slower than these for `rest_steps` steps, under a noise wrench inside the
+    /// fraction `rest_friction_fraction` of its static friction, is at rest and not simulated.
+    pub rest_speed_m_s: f64,
+    /// Angular speed of an object at rest (rad/s).
+    pub rest_angular_speed_rad_s: f64,
+    /// Steps below the rest speeds before an object counts as at rest.
+    pub rest_steps: u32,
+    /// Fraction of μ m g the noise wrench must stay under for an object at rest to stay put.
+    pub rest_friction_fraction: f64,
+    /// Roughening after resampling: jitter of horizontal position and yaw, as a fraction of
+    /// their spread times N_P^(−1/3).
+    pub roughening: f64,
+    /// The ESS (fraction of N_P) below which the step is flagged as starvation.
+    pub starvation_ess_fraction: f64,
+    /// The best particle's χ² (normalised squared residual over the joints) above which the
+    /// likelihood is degenerate: no particle explains the measurement.
+    pub degenerate_chi2: f64,
+    /// On a degenerate likelihood, this fraction of the particles is drawn anew from the prior.
+    pub reseed_fraction: f64,
+    /// Seed of the filter's random streams.
+    pub seed: u64,
+    /// Records behind the newest that are still propagated one by one when the estimator falls
+    /// behind; older ones are dropped and the particles' arms re-anchored at the measurement.
+    pub max_catch_up: usize,
+    /// CPU core to pin to, if any.
+    pub cpu_core: Option<usize>,
+    /// Folder for histograms.
+    pub output_dir: PathBuf,
+}
+
+impl Default for EstimatorConfig {
+    fn default() -> Self {
+        Self {
+            particles: 300,
+            sigma_multiplier: 1.0,
+            resample_threshold: 0.5,
+            components: 2,
+            reseed_gmm_every_steps: 20,
+            solver_iterations: Some(1),
+            touch_margin_m: 0.003,
+            rejoin_tolerance_rad: 5e-4,
+            rest_speed_m_s: 1e-3,
+            rest_angular_speed_rad_s: 1e-2,
+            rest_steps: 10,
+            rest_friction_fraction: 0.5,
+            roughening: 0.2,
+            starvation_ess_fraction: 0.05,
+            degenerate_chi2: 41.0,
+            reseed_fraction: 0.25,
+            seed: 1,
+            max_catch_up: 3,
+            cpu_core: None,
+            output_dir: PathBuf::from("."),
+        }
+    }
+}
+
+/// Why the configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{}: cannot read the configuration: {source}", file.display())]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not TOML, or not the schema.
+    #[error("{}: {source}", file.display())]
+    Parse {
+        /// The file.
+        file: PathBuf,
+        /// The parser's error.
+        source: toml::de::Error,
+    },
+    /// A value out of range.
+    #[error("{}: field `estimator.{field}`: expected {expected}", file.display())]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// The field.
+        field: &'static str,
+        /// What was expected.
+        expected: &'static str,
+    },
+}
+
+#[derive(Deserialize)]
+struct File {
+    #[serde(default)]
+    estimator: EstimatorConfig,
+}
+
+impl EstimatorConfig {
+    /// Reads the `[estimator]` table of `path`.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let table: toml::Table = toml::from_str(&text).map_err(|source| ConfigError::Parse {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let mut ours = toml::Table::new();
+        if let Some(section) = table.get("estimator") {
+            ours.insert("estimator".to_string(), section.clone());
+        }
+        let parsed: File = ours.try_into().map_err(|source| ConfigError::Parse {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        parsed.estimator.validate(path)?;
+        Ok(parsed.estimator)
+    }
+
+    /// Checks ranges; `file` names the source in errors.
+    pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        let fraction = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let checks: [(&'static str, bool, &'static str); 12] = [
+            (
+                "reseed_gmm_every_steps",
+                self.reseed_gmm_every_steps > 0,
+                "a count > 0",
+            ),
+            (
+                "particles",
+                (1..=10_000).contains(&self.particles),
+                "1..=10000 particles",
+            ),
+            (
+                "sigma_multiplier",
+                positive(self.sigma_multiplier),
+                "a multiple > 0",
+            ),
+            (
+                "resample_threshold",
+                fraction(self.resample_threshold),
+                "a fraction in [0, 1]",
+            ),
+            (
+                "components",
+                (1..=shm_types::MAX_GMM_COMPONENTS).contains(&self.components),
+                "1..=4 components",
+            ),
+            (
+                "touch_margin_m",
+                positive(self.touch_margin_m),
+                "a distance > 0",
+            ),
+            (
+                "rejoin_tolerance_rad",
+                positive(self.rejoin_tolerance_rad),
+                "an angle > 0",
+            ),
+            (
+                "rest_friction_fraction",
+                fraction(self.rest_friction_fraction),
+                "a fraction in [0, 1]",
+            ),
+            (
+                "roughening",
+                self.roughening.is_finite() && self.roughening >= 0.0,
+                "a factor >= 0",
+            ),
+            (
+                "starvation_ess_fraction",
+                fraction(self.starvation_ess_fraction),
+                "a fraction in [0, 1]",
+            ),
+            (
+                "degenerate_chi2",
+                positive(self.degenerate_chi2),
+                "a χ² > 0",
+            ),
+            (
+                "reseed_fraction",
+                fraction(self.reseed_fraction),
+                "a fraction in [0, 1]",
+            ),
+        ];
+        if let Some((field, _, expected)) = checks.iter().find(|(_, ok, _)| !ok) {
+            return Err(ConfigError::Invalid {
+                file: file.to_path_buf(),
+                field,
+                expected,
+            });
+        }
+        if self
+            .solver_iterations
+            .is_some_and(|n| !(1..=64).contains(&n))
+        {
+            return Err(ConfigError::Invalid {
+                file: file.to_path_buf(),
+                field: "solver_iterations",
+                expected: "1..=64 iterations",
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,28 @@
+//! A particle: one hypothesis of the world's state.
+
+use sim::WorldState;
+
+/// One hypothesis: the world's compact state and its weight.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Particle {
+    /// Arm joints, object pose and twist, the object's OU wrench.
+    pub state: WorldState,
+    /// Log of the (unnormalised) weight.
+    pub log_weight: f64,
+    /// The arm is the shared free-space arm: no contact has deflected it since it last was.
+    pub shared_arm: bool,
+    /// Consecutive steps the object has moved slower than the rest speeds.
+    pub rest_steps: u32,
+}
+
+impl Particle {
+    /// A particle of `state` with log-weight 0, its arm shared.
+    pub fn new(state: WorldState) -> Self {
+        Self {
+            state,
+            log_weight: 0.0,
+            shared_arm: true,
+            rest_steps: 0,
+        }
+    }
+}
