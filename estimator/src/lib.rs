@@ -9,11 +9,13 @@
 //! * [`belief`]: the mixture as the wire contract's `Belief`.
 
 pub mod belief;
+pub mod cli;
 pub mod config;
 pub mod filter;
 pub mod gmm;
 pub mod motion;
 pub mod particle;
+pub mod process;
 pub mod resample;
 pub mod touch;
 

@@ -5,9 +5,12 @@
 //! first creates a service the others can open. [`clock`] reads the monotonic clock and sleeps to
 //! absolute deadlines; [`signals`] turns SIGINT and SIGTERM into a flag the loops poll.
 //!
+//! [`histogram`] keeps latencies and writes them as `.hgrm` files.
+//!
 //! `shm-types` stays `no_std`; everything that needs the operating system lives here.
 
 pub mod clock;
+pub mod histogram;
 mod ports;
 pub mod qos;
 pub mod signals;

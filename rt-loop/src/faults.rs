@@ -16,6 +16,8 @@ pub enum Active {
     Hold,
     /// The retract controller.
     Retract,
+    /// The yield controller: the reference gives way to the measured pose, relieving the load.
+    Yield,
 }
 
 /// Why a safe controller took over. Every variant is a counted fault.

@@ -81,6 +81,9 @@ pub struct TickOutput {
     pub fault_started: bool,
 }
 
+/// ω of the yield controller (rad/s): the reference gives way within about 0.1 s.
+const YIELD_OMEGA: f64 = 10.0;
+
 /// The selected Cartesian controller: its index and target.
 type Selection = (u32, nalgebra::Isometry3<f64>);
 
@@ -244,6 +247,11 @@ impl Cycle {
                     )
                 }
             },
+            Err(reason @ Fallback::LoadLimit { .. }) => {
+                let rows = &self.rows[..dof];
+                let qdd = safe::yield_to(&reference, &q_measured, YIELD_OMEGA, rows);
+                (Active::Yield, Some(reason), TaskError::default(), qdd)
+            }
             Err(reason) => {
                 let (active, qdd) = self.safe_acceleration(&reference);
                 (active, Some(reason), TaskError::default(), qdd)

@@ -234,7 +234,15 @@ fn the_load_limit_is_a_fault() {
     run.world.set_robot_state(&q, &JointVector::zeros());
     let out = after(&mut run, 1, |r| r.steer(&[cube, cube], 0));
     assert_eq!(out.fallback, Some(Fallback::LoadLimit { joint: 1 }));
-    assert_eq!(out.active, Active::Hold);
+    assert_eq!(out.active, Active::Yield);
+    // The reference gives way to the displaced arm until the load is within the limit.
+    let out = after(&mut run, 100, |r| r.steer(&[cube, cube], 0));
+    assert_eq!(
+        out.active,
+        Active::Cartesian { index: 0 },
+        "the load was relieved"
+    );
+    assert!(run.cycle.counters().fallbacks[Fallback::LoadLimit { joint: 0 }.kind()] > 1);
 }
 
 #[test]

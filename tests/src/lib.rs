@@ -62,6 +62,15 @@ impl ChildGuard {
         }
     }
 
+    /// Sends SIGTERM (a clean stop) and waits up to `timeout`; returns success and stderr.
+    pub fn terminate(self, timeout: Duration) -> (bool, String) {
+        if let Some(child) = &self.child {
+            // SAFETY: kill with a valid pid and signal has no memory-safety preconditions.
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+        }
+        self.wait(timeout)
+    }
+
     /// Waits up to `timeout` for the child to exit; returns its success and its stderr.
     pub fn wait(mut self, timeout: Duration) -> (bool, String) {
         let mut child = self.child.take().expect("waited once");

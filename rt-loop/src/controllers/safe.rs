@@ -15,6 +15,22 @@ pub fn hold(reference: &Reference, dt_s: f64, rows: &[JointRows], dof: usize) ->
     qdd
 }
 
+/// Yield: a critically damped move of the reference to the measured pose (ω = `omega`), so that
+/// a contact pressing the arm beyond its load limit is relieved instead of held.
+pub fn yield_to(
+    reference: &Reference,
+    q_measured: &JointVector,
+    omega: f64,
+    rows: &[JointRows],
+) -> JointVector {
+    let mut qdd = JointVector::zeros();
+    for (i, row) in rows.iter().enumerate() {
+        let (q, v) = (reference.q_rad[i], reference.qd_rad_s[i]);
+        qdd[i] = within(omega * omega * (q_measured[i] - q) - 2.0 * omega * v, row);
+    }
+    qdd
+}
+
 /// Retract: a critically damped joint-space move to a safe pose, at a capped speed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Retract {

@@ -1,0 +1,47 @@
+//! The estimator's configuration.
+
+use std::path::PathBuf;
+
+use estimator::EstimatorConfig;
+
+#[test]
+fn the_shipped_example_configuration_is_valid() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../deploy/proprio.example.toml");
+    let config = EstimatorConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        config,
+        EstimatorConfig {
+            output_dir: "/var/lib/proprio/estimator".into(),
+            ..EstimatorConfig::default()
+        }
+    );
+}
+
+#[test]
+fn errors_name_the_file_and_the_field() {
+    let dir = std::env::temp_dir().join(format!("estcfg{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, text, mention) in [
+        (
+            "count.toml",
+            "[estimator]\nparticles = 0\n",
+            "estimator.particles",
+        ),
+        (
+            "frac.toml",
+            "[estimator]\nresample_threshold = 1.5\n",
+            "estimator.resample_threshold",
+        ),
+        ("typo.toml", "[estimator]\nparticle = 10\n", "particle"),
+        (
+            "n_g.toml",
+            "[estimator]\ncomponents = 9\n",
+            "estimator.components",
+        ),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let err = EstimatorConfig::load(&path).unwrap_err().to_string();
+        assert!(err.contains(name) && err.contains(mention), "{name}: {err}");
+    }
+}
