@@ -67,7 +67,7 @@ fn main() {
     let (mut free_ns, mut contact_ns, mut free_steps, mut contact_steps) =
         (0u128, 0u128, 0u64, 0u64);
     let mut counts = [0usize; 3];
-    let mut sets = Vec::new();
+    let (mut sets, mut next_sets) = (Vec::new(), Vec::new());
     for (k, setpoint) in run.setpoints.clone().iter().enumerate() {
         let record = run.record(setpoint);
         let start = Instant::now();
@@ -86,8 +86,10 @@ fn main() {
             free_ns += ns;
             free_steps += 1;
         }
-        if k % 20 == 10 {
-            sets.push(samples_of(&filter));
+        match k % 20 {
+            10 => sets.push(samples_of(&filter)),
+            11 => next_sets.push(samples_of(&filter)),
+            _ => {}
         }
         run.advance(setpoint);
     }
@@ -117,20 +119,30 @@ fn main() {
     let dof = filter.robot().dof();
     let mut fits = histogram();
     let mut fitter = EmFitter::default();
-    let mut iterations = Vec::new();
-    for set in &sets {
+    let mut refines = histogram();
+    let (mut iterations, mut refine_iterations) = (Vec::new(), Vec::new());
+    for (set, next) in sets.iter().zip(&next_sets) {
         let start = Instant::now();
         let fit = fitter.fit(set, dof + 3, &EmSettings::default());
         fits.record(start.elapsed().as_nanos() as u64).unwrap();
         iterations.push(fit.iterations);
+        // What the filter does on most steps: refine the previous step's mixture.
+        let start = Instant::now();
+        let refined = fitter.refine(next, &fit, &EmSettings::default());
+        refines.record(start.elapsed().as_nanos() as u64).unwrap();
+        refine_iterations.push(refined.iterations);
     }
-    iterations.sort();
+    let median = |v: &mut Vec<usize>| {
+        v.sort();
+        (v[v.len() / 2], *v.last().unwrap())
+    };
+    let (cold, cold_max) = median(&mut iterations);
+    let (warm, warm_max) = median(&mut refine_iterations);
     println!(
-        "EM iterations: median {}, max {}",
-        iterations[iterations.len() / 2],
-        iterations.last().unwrap()
+        "EM iterations: cold median {cold}, max {cold_max}; warm median {warm}, max {warm_max}"
     );
     line("GMM fit (k-medoids + EM, 2 components)", &fits);
+    line("GMM warm refine (EM from the previous step)", &refines);
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/gmm-sets.csv");
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     let mut out = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());

@@ -102,16 +102,27 @@ impl<'a> Prepared<'a> {
         }
     }
 
+    /// The component's mean orientation.
+    pub fn mean_orientation(&self) -> UnitQuaternion<f64> {
+        self.component.mean_orientation
+    }
+
     /// log N(sample | component).
     pub fn log_density(&self, sample: &Sample) -> f64 {
+        let v = quaternion::tangent(&sample.orientation, &self.component.mean_orientation);
+        self.log_density_at(sample, &v)
+    }
+
+    /// log N(sample | component), with the sample's orientation already in the component's
+    /// tangent space (`v`).
+    pub fn log_density_at(&self, sample: &Sample, v: &Vector3<f64>) -> f64 {
         let c = self.component;
         let mut sum = self.log_norm;
         for d in 0..self.n_linear {
             let diff = sample.linear[d] - c.mean_linear[d];
             sum += diff * diff * self.inv_linear[d];
         }
-        let v = quaternion::tangent(&sample.orientation, &c.mean_orientation);
-        sum += v.component_mul(&v).dot(&self.inv_orientation);
+        sum += v.component_mul(v).dot(&self.inv_orientation);
         -0.5 * sum
     }
 }
