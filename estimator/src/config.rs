@@ -21,8 +21,9 @@ pub struct EstimatorConfig {
     /// re-initialisation); in between from the previous step's mixture. Both are tried at a
     /// seeding step and the likelier kept.
     pub reseed_gmm_every_steps: u64,
-    /// Solver substeps of every world of the motion model (the task's value if absent). All its
-    /// worlds use the same, so that an arm of its own and the shared arm move alike in free space.
+    /// Solver substeps of the motion model's worlds with the arm (the task's value if absent).
+    /// The full world and the arm-only world use the same, so that an arm of its own and the
+    /// shared arm move alike in free space; the object-only world keeps the task's.
     pub solver_iterations: Option<u32>,
     /// A particle whose object is farther than this from every link, at both ends of the step
     /// (plus what the motion in between can add), cannot be touched this step (m).

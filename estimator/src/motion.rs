@@ -10,7 +10,7 @@
 //! * Only particles in (or near) contact, or with an arm of their own, step the full world. Such
 //!   an arm rejoins the shared one when it comes within `rejoin_tolerance_rad` of it away from
 //!   the object.
-//! * The arm's worlds step with the configured `solver_iterations` (2 by default, against the
+//! * The arm's worlds step with the configured `solver_iterations` (1 by default, against the
 //!   task's 4 for the simulated truth); the object alone keeps the task's.
 //!   `benches/motion_accuracy.rs` measures what that costs in accuracy.
 //!
