@@ -81,6 +81,13 @@ pub struct TickOutput {
     pub fault_started: bool,
 }
 
+/// Whether a message with header `candidate` is newer than the one kept (`kept`): a later
+/// stamp, or the same stamp and a later sequence number. Stamps, not sequence numbers alone,
+/// so that a restarted publisher, whose numbers start again at 1, is heard at once.
+fn newer(candidate: &shm_types::MsgHeader, kept: &shm_types::MsgHeader) -> bool {
+    (candidate.stamp_ns, candidate.seq) > (kept.stamp_ns, kept.seq)
+}
+
 /// ω of the yield controller (rad/s): the reference gives way within about 0.1 s.
 const YIELD_OMEGA: f64 = 10.0;
 
@@ -179,8 +186,8 @@ impl Cycle {
         self.reference.as_ref()
     }
 
-    /// Offers a received belief: kept if valid and newer, else counted and, if invalid, the
-    /// belief is distrusted until a valid one arrives.
+    /// Offers a received belief: kept if valid and newer (see [`newer`]), else counted and, if
+    /// invalid, the belief is distrusted until a valid one arrives.
     pub fn offer_belief(&mut self, belief: &Belief) {
         let consistent = belief.validate().is_ok() && belief.n_joints as usize == self.robot.dof();
         if !consistent {
@@ -188,7 +195,7 @@ impl Cycle {
             self.belief_refused = true;
             return;
         }
-        if self.belief.is_none_or(|b| belief.header.seq > b.header.seq) {
+        if self.belief.is_none_or(|b| newer(&belief.header, &b.header)) {
             self.belief = Some(*belief);
             self.belief_refused = false;
         }
@@ -201,7 +208,7 @@ impl Cycle {
             self.choice_refused = true;
             return;
         }
-        if self.choice.is_none_or(|c| choice.header.seq > c.header.seq) {
+        if self.choice.is_none_or(|c| newer(&choice.header, &c.header)) {
             self.choice = Some(*choice);
             self.choice_refused = false;
         }
@@ -300,6 +307,11 @@ impl Cycle {
     fn track_sequence(&mut self, state: &JointState, q_measured: &JointVector) {
         let restart = self.reference.is_none() || state.episode != self.episode;
         if restart {
+            if self.reference.is_some() {
+                // A new episode: the belief and the choice were about the last one.
+                self.belief = None;
+                self.choice = None;
+            }
             self.reference = Some(setpoint::emergency_rest(&self.robot, q_measured));
             self.episode = state.episode;
             self.warm_start = JointVector::zeros();

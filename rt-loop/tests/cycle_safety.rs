@@ -146,6 +146,35 @@ fn a_stale_belief_leads_to_hold() {
 }
 
 #[test]
+fn a_new_episode_forgets_the_last_belief_and_choice() {
+    let cube = cube_task().prior.modes[0].mean.isometry();
+    let mut run = Lockstep::new(&RtConfig::default());
+    let out = after(&mut run, 20, |r| r.steer(&[cube, cube], 0));
+    assert!(matches!(out.active, Active::Cartesian { .. }));
+    run.episode += 1;
+    let out = run.step();
+    assert_eq!(out.active, Active::Hold);
+    assert_eq!(out.fallback, Some(Fallback::NoBelief));
+}
+
+#[test]
+fn a_restarted_estimator_and_policy_are_heard_at_once() {
+    // After a restart their sequence numbers begin again at 1; their stamps are still new.
+    let cube = cube_task().prior.modes[0].mean.isometry();
+    let mut run = Lockstep::new(&RtConfig::default());
+    after(&mut run, 20, |r| r.steer(&[cube, cube], 0));
+    let dof = run.world.robot().dof();
+    let n = run.cycle.grid().n_controllers(2) as u32;
+    let out = after(&mut run, 40, |r| {
+        let stamp = r.seq * r.dt_ns();
+        r.cycle.offer_belief(&belief(&[cube, cube], 1, stamp, dof));
+        r.cycle.offer_choice(&choice(1, n, 1, stamp));
+    });
+    assert_eq!(out.fallback, None);
+    assert_eq!(out.active, Active::Cartesian { index: 1 });
+}
+
+#[test]
 fn a_nan_in_a_belief_leads_to_hold() {
     let cube = cube_task().prior.modes[0].mean.isometry();
     let mut run = Lockstep::new(&RtConfig::default());
