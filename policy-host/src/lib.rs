@@ -7,6 +7,7 @@
 //! - [`onnx`]: export of a trained network as ONNX;
 //! - [`policy`]: a deployed policy, run by tract and checked at load.
 
+pub mod episode;
 pub mod features;
 pub mod network;
 pub mod onnx;

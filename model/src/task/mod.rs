@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, Vector3};
 
 pub use schema::{
-    BodySpec, ControllersSpec, EncoderSpec, ObjectNoiseSpec, ObjectPartSpec, ObjectSpec,
-    PhysicsSpec, PoseSpec, PriorModeSpec, PriorSpec, RobotSpec, ShapeSpec, TASK_FORMAT_VERSION,
-    TargetSpec, Task, ToolPartSpec, ToolSpec,
+    BodySpec, ControllersSpec, EncoderSpec, EpisodeSpec, GoalSpec, ObjectDimension,
+    ObjectNoiseSpec, ObjectPartSpec, ObjectSpec, PhysicsSpec, PoseSpec, PriorModeSpec, PriorSpec,
+    RobotSpec, ShapeSpec, TASK_FORMAT_VERSION, TargetSpec, Task, ToolPartSpec, ToolSpec,
 };
 
 use crate::geometry::{Inertial, Shape, pose_from_xyz_rpy};
@@ -119,6 +119,13 @@ impl Task {
         }
         self.check_against_robot(&robot)?;
         Ok(robot)
+    }
+}
+
+impl EpisodeSpec {
+    /// Physics steps per policy choice.
+    pub fn steps_per_action(&self, dt_s: f64) -> u64 {
+        (self.action_period_s / dt_s).round() as u64
     }
 }
 

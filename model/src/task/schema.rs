@@ -41,6 +41,76 @@ pub struct Task {
     /// The grid of goal-directed motion controllers.
     #[serde(default)]
     pub controllers: ControllersSpec,
+    /// How the policy acts and when an episode ends.
+    #[serde(default)]
+    pub episode: EpisodeSpec,
+    /// When an episode succeeds; absent for scenes that are not benchmark tasks.
+    pub goal: Option<GoalSpec>,
+}
+
+/// The high-level controller's rhythm and the episode's limits (paper, V-A).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodeSpec {
+    /// Period of the policy's choices (s); the paper's 2 Hz is 0.5. A whole number of steps.
+    #[serde(default = "default_action_period")]
+    pub action_period_s: f64,
+    /// The episode fails when the goal is not reached within this many choices.
+    #[serde(default = "default_max_actions")]
+    pub max_actions: u32,
+    /// The episode fails when the object ends up farther than this from where it started (m),
+    /// out of the robot's reach for the task; no such limit when absent.
+    pub object_leash_m: Option<f64>,
+}
+
+impl Default for EpisodeSpec {
+    fn default() -> Self {
+        Self {
+            action_period_s: default_action_period(),
+            max_actions: default_max_actions(),
+            object_leash_m: None,
+        }
+    }
+}
+
+/// The goal condition of a benchmark task.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum GoalSpec {
+    /// dist(x, x_goal) < ε (paper, eq. 8): the true TCP within `tolerance_m` of a point given
+    /// in the object frame (the bottom of a hole, say).
+    TcpAt {
+        /// The goal point in the object frame (m).
+        xyz_m: [f64; 3],
+        /// ε (m).
+        tolerance_m: f64,
+    },
+    /// The belief's entropy bound below a threshold (paper, eq. 9), over the object
+    /// dimensions listed: the bound of the mixture's marginal on them.
+    EntropyBelow {
+        /// H_thresh (nat); the paper's is −8.
+        threshold_nat: f64,
+        /// The object dimensions whose marginal counts.
+        dimensions: Vec<ObjectDimension>,
+    },
+}
+
+/// One dimension of the object's pose in the belief.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectDimension {
+    /// World x of the position.
+    PositionX,
+    /// World y of the position.
+    PositionY,
+    /// World z of the position.
+    PositionZ,
+    /// Tangent-space rotation about world x.
+    OrientationX,
+    /// Tangent-space rotation about world y.
+    OrientationY,
+    /// Tangent-space rotation about world z (yaw, for small tilts).
+    OrientationZ,
 }
 
 /// The motion controllers: n Cartesian TCP targets per object mode (paper, IV-B), so
@@ -303,6 +373,12 @@ pub struct PriorModeSpec {
 
 fn default_time_constant() -> f64 {
     0.2
+}
+fn default_action_period() -> f64 {
+    0.5
+}
+fn default_max_actions() -> u32 {
+    100
 }
 fn default_stiffness_revolute() -> f64 {
     200.0

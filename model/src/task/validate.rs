@@ -1,6 +1,6 @@
 //! Range checks of a parsed task file. Each failure names the field's dotted path.
 
-use super::{ShapeSpec, TASK_FORMAT_VERSION, Task, TaskError};
+use super::{GoalSpec, ShapeSpec, TASK_FORMAT_VERSION, Task, TaskError};
 use crate::robot::RobotModel;
 
 type Check = Result<(), TaskError>;
@@ -21,7 +21,47 @@ impl Task {
         self.validate_physics()?;
         self.validate_scene()?;
         self.validate_prior()?;
-        self.validate_controllers()
+        self.validate_controllers()?;
+        self.validate_episode()
+    }
+
+    fn validate_episode(&self) -> Check {
+        let e = &self.episode;
+        self.positive("episode.action_period_s", e.action_period_s)?;
+        let steps = e.action_period_s / self.physics.dt_s;
+        if (steps - steps.round()).abs() > 1e-6 || steps.round() < 1.0 {
+            return Err(self.invalid(
+                "episode.action_period_s",
+                format!(
+                    "a whole number of physics.dt_s ({} s), found {}",
+                    self.physics.dt_s, e.action_period_s
+                ),
+            ));
+        }
+        if e.max_actions == 0 {
+            return Err(self.invalid("episode.max_actions", "at least 1, found 0"));
+        }
+        if let Some(leash) = e.object_leash_m {
+            self.positive("episode.object_leash_m", leash)?;
+        }
+        match &self.goal {
+            None => Ok(()),
+            Some(GoalSpec::TcpAt { xyz_m, tolerance_m }) => {
+                self.all_finite("goal.xyz_m", xyz_m)?;
+                self.positive("goal.tolerance_m", *tolerance_m)
+            }
+            Some(GoalSpec::EntropyBelow {
+                threshold_nat,
+                dimensions,
+            }) => {
+                self.all_finite("goal.threshold_nat", &[*threshold_nat])?;
+                let unique: std::collections::HashSet<_> = dimensions.iter().collect();
+                if dimensions.is_empty() || unique.len() != dimensions.len() {
+                    return Err(self.invalid("goal.dimensions", "a non-empty list without repeats"));
+                }
+                Ok(())
+            }
+        }
     }
 
     fn validate_controllers(&self) -> Check {

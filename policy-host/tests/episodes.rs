@@ -1,0 +1,124 @@
+//! Lockstep episodes of the benchmark tasks: reproducible, and solvable when the pose is known.
+
+use std::path::PathBuf;
+
+use model::task::{ObjectDimension, Task};
+use policy_host::episode::chooser::RandomChooser;
+use policy_host::episode::goal::marginal_entropy_bound;
+use policy_host::episode::{
+    Chooser, Decision, EpisodeRunner, Observability, Outcome, RunnerSettings,
+};
+use policy_host::policy::PolicyError;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use shm_types::{Belief, MessageKind, MsgHeader};
+
+fn task(name: &str) -> Task {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../assets/tasks/{name}"));
+    Task::load(&path).expect("shipped task")
+}
+
+fn settings(observability: Observability, particles: usize) -> RunnerSettings {
+    RunnerSettings {
+        observability,
+        estimator: estimator::EstimatorConfig {
+            particles,
+            ..Default::default()
+        },
+        rt: rt_loop::config::RtConfig::default(),
+    }
+}
+
+/// Plays a fixed list of controllers, then repeats the last.
+struct Script(Vec<usize>, usize);
+
+impl Chooser for Script {
+    fn choose(&mut self, _: &Decision) -> Result<usize, PolicyError> {
+        let action = self.0[self.1.min(self.0.len() - 1)];
+        self.1 += 1;
+        Ok(action)
+    }
+}
+
+#[test]
+fn lockstep_episodes_are_reproducible() {
+    let cube = task("cube-on-table.toml");
+    let run = |runner: &mut EpisodeRunner| {
+        let mut chooser = RandomChooser::new(ChaCha8Rng::seed_from_u64(5));
+        runner.run(3, &mut chooser).unwrap()
+    };
+    let mut first = EpisodeRunner::new(&cube, settings(Observability::Partial, 20)).unwrap();
+    let a = run(&mut first);
+    // The same seed after another episode in the same runner, and in a fresh runner.
+    let _ = run(&mut first);
+    let b = run(&mut first);
+    let mut fresh = EpisodeRunner::new(&cube, settings(Observability::Partial, 20)).unwrap();
+    let c = run(&mut fresh);
+    for other in [&b, &c] {
+        assert_eq!(a.outcome, other.outcome);
+        assert_eq!(a.actions, other.actions);
+        assert_eq!(a.steps, other.steps);
+        assert_eq!(a.observations, other.observations, "bit for bit");
+    }
+    assert_eq!(a.observations.len(), a.actions.len() + 1);
+    assert!(a.observations.iter().all(|o| o.len() == 54));
+}
+
+#[test]
+fn with_the_pose_known_a_straight_insertion_succeeds() {
+    // Full observability puts the controllers on the true pose: above, then insert.
+    let peg = task("peg-in-hole.toml");
+    let mut runner = EpisodeRunner::new(&peg, settings(Observability::Full, 1)).unwrap();
+    assert_eq!(runner.n_controllers(), 10);
+    assert_eq!(runner.feature_len(), 13);
+    for seed in 0..3 {
+        let mut script = Script(vec![0, 0, 0, 1], 0);
+        let episode = runner.run(seed, &mut script).unwrap();
+        assert_eq!(
+            episode.outcome,
+            Outcome::Success,
+            "seed {seed}: {episode:?}"
+        );
+        assert!(
+            episode.actions.len() <= 8,
+            "{} actions",
+            episode.actions.len()
+        );
+    }
+}
+
+#[test]
+fn pressing_through_the_hole_part_loses_it() {
+    // Straight from one side's probe to the opposite one drags the part along.
+    let peg = task("peg-in-hole.toml");
+    let mut runner = EpisodeRunner::new(&peg, settings(Observability::Full, 1)).unwrap();
+    let mut script = Script(vec![2, 3, 3, 3, 5, 5, 5, 5, 3, 3, 3, 3, 5, 5, 5, 5], 0);
+    let episode = runner.run(1, &mut script).unwrap();
+    assert_eq!(episode.outcome, Outcome::ObjectLost, "{episode:?}");
+}
+
+#[test]
+fn the_marginal_entropy_bound_of_one_gaussian_is_its_entropy() {
+    let mut belief = Belief::zeroed();
+    belief.header = MsgHeader::new(MessageKind::Belief, 1, 1);
+    belief.n_components = 1;
+    let c = &mut belief.components[0];
+    c.heft = 1.0;
+    c.var_position_m2 = [1e-4, 4e-4, 1e-6];
+    c.var_orientation_rad2 = [1e-6, 1e-6, 0.01];
+    let dims = [
+        ObjectDimension::PositionX,
+        ObjectDimension::PositionY,
+        ObjectDimension::OrientationZ,
+    ];
+    let expected = 0.5
+        * (3.0 * (2.0 * std::f64::consts::PI * std::f64::consts::E).ln()
+            + (1e-4f64 * 4e-4 * 0.01).ln());
+    assert!((marginal_entropy_bound(&belief, &dims) - expected).abs() < 1e-12);
+    // Two equal, identical components add ln 2 (the discrete choice between them).
+    belief.n_components = 2;
+    belief.components[0].heft = 0.5;
+    belief.components[1] = belief.components[0];
+    let two = marginal_entropy_bound(&belief, &dims);
+    assert!((two - expected - std::f64::consts::LN_2).abs() < 1e-12);
+}
