@@ -11,6 +11,7 @@
 
 pub mod clock;
 pub mod histogram;
+pub mod inventory;
 mod ports;
 pub mod qos;
 pub mod signals;

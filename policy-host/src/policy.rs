@@ -97,6 +97,9 @@ pub enum PolicyError {
     /// An inference failed or gave non-finite values.
     #[error("inference failed: {0}")]
     Inference(String),
+    /// The task's robot or controllers could not be built to check the model against.
+    #[error("the task cannot be set up: {0}")]
+    Task(String),
 }
 
 /// The golden input/output pair of a model.

@@ -223,7 +223,9 @@ impl RtProcess {
     }
 
     /// rt-loop's health: `faults` counts faulted cycles, `stale_inputs` stale beliefs and
-    /// choices; `detail` is [skipped states, guard replacements, refused inputs, send failures].
+    /// choices; `detail` is [skipped states, guard replacements, refused inputs, load-limit
+    /// cycles] (send failures are in the final summary). A supervisor ends an episode as failed
+    /// when the load-limit count grows (as the lockstep runner does).
     fn publish_health(&mut self, state: ProcessState) {
         self.health_seq += 1;
         let c = self.cycle.counters();
@@ -237,7 +239,7 @@ impl RtProcess {
             c.skipped_states,
             c.guard_replacements,
             c.refused_beliefs + c.refused_choices,
-            self.counters.send_failures,
+            c.fallbacks[Fallback::LoadLimit { joint: 0 }.kind()],
         ];
         if self.ports.health.send_copy(health).is_err() {
             self.counters.send_failures += 1;

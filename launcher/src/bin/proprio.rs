@@ -1,0 +1,58 @@
+//! `proprio`: the main job (`proprio demo`).
+
+use std::process::ExitCode;
+
+use launcher::demo::{self, DemoReport};
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let plan = match launcher::cli::parse(&args) {
+        Ok(plan) => plan,
+        Err(message) => {
+            eprintln!("{message}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Err(e) = ipc::signals::install_termination_handler() {
+        eprintln!("proprio: signal handler: {e}");
+        return ExitCode::FAILURE;
+    }
+    match demo::run(&plan) {
+        Ok(report) => {
+            print_report(&report);
+            if report.unclean_exits.is_empty() && report.stale.is_empty() {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+        Err(message) => {
+            eprintln!("proprio: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn print_report(report: &DemoReport) {
+    let n = report.episodes.len();
+    println!(
+        "success rate: {}/{n} ({:.0}%)",
+        report.successes(),
+        100.0 * report.successes() as f64 / n.max(1) as f64
+    );
+    println!("rt-loop latency:");
+    for line in &report.rt_loop_summary {
+        println!("  {line}");
+    }
+    match (report.unclean_exits.is_empty(), report.stale.is_empty()) {
+        (true, true) => println!("all processes exited cleanly; no shared memory left behind"),
+        _ => {
+            for name in &report.unclean_exits {
+                println!("did not exit cleanly: {name}");
+            }
+            for name in &report.stale {
+                println!("left behind: {name}");
+            }
+        }
+    }
+}

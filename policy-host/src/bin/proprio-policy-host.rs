@@ -1,0 +1,49 @@
+//! `proprio-policy-host`: the policy process.
+
+use std::process::ExitCode;
+
+use policy_host::cli::host::HostCli;
+use policy_host::process::{HostParams, HostPorts, PolicyHost};
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cli = match HostCli::parse(&args) {
+        Ok(cli) => cli,
+        Err(message) => {
+            eprintln!("{message}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("proprio-policy-host: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: &HostCli) -> Result<(), String> {
+    ipc::signals::install_termination_handler().map_err(|e| format!("signal handler: {e}"))?;
+    let task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
+    let (policy, layout) =
+        policy_host::process::load_for_task(&cli.policy, &task).map_err(|e| e.to_string())?;
+    let ports = HostPorts::open(&cli.prefix).map_err(|e| e.to_string())?;
+    eprintln!(
+        "proprio-policy-host: task `{}`, policy {} ({} controllers), every {:.3} s, prefix `{}`",
+        task.name,
+        cli.policy.display(),
+        policy.metadata().n_controllers,
+        cli.period_ns as f64 / 1e9,
+        cli.prefix
+    );
+    let params = HostParams {
+        period_ns: cli.period_ns,
+        max_choices: cli.max_choices,
+        output_dir: cli.output_dir.clone(),
+    };
+    let mut host = PolicyHost::new(policy, layout, ports, params);
+    host.run();
+    eprintln!("proprio-policy-host: {}", host.finish());
+    Ok(())
+}

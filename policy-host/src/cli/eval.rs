@@ -1,0 +1,95 @@
+//! `proprio-eval`: the methods of the paper's tables on fixed seeds.
+
+use std::path::PathBuf;
+
+use super::Flags;
+use crate::eval::{EvalPlan, Method};
+
+/// Command-line help.
+pub const USAGE: &str = "usage: proprio-eval --task FILE [options]
+
+Runs each method on the same fixed seeds in lockstep simulation and writes a Markdown table in
+the layout of the paper's Tables I and II (success rate, mean time to goal of the successes).
+
+options:
+  --task FILE                task file (TOML), required
+  --policy FILE              the proposed policy (ONNX); its row is skipped without it
+  --mle-policy FILE          the DQN+MLE baseline (ONNX, trained with full observability)
+  --no-random BOOL           leave out random switching [false]
+  --episodes N               episodes per method [100]
+  --particles N              the estimator's particles [300]
+  --encoder-sigma-scale X    multiply the task's encoder sigma (2 for the paper's 2 sigma_nom) [1]
+  --threads N                worker threads [2]
+  --seed N                   seed of the random method [1]
+  --out FILE                 write the table here as well as to standard output";
+
+/// What the command line says.
+pub struct EvalCli {
+    /// The task file.
+    pub task: PathBuf,
+    /// The methods, in the table's order.
+    pub methods: Vec<Method>,
+    /// Episodes, particles, threads.
+    pub plan: EvalPlan,
+    /// Scale of the encoder noise.
+    pub encoder_sigma_scale: f64,
+    /// Where the table goes.
+    pub out: Option<PathBuf>,
+}
+
+impl EvalCli {
+    /// Parses the arguments (without the program name).
+    pub fn parse(args: &[String]) -> Result<Self, String> {
+        let flags = Flags::parse(
+            args,
+            &[
+                "--task",
+                "--policy",
+                "--mle-policy",
+                "--no-random",
+                "--episodes",
+                "--particles",
+                "--encoder-sigma-scale",
+                "--threads",
+                "--seed",
+                "--out",
+            ],
+            USAGE,
+        )?;
+        let mut methods = Vec::new();
+        if let Some(policy) = flags.optional::<PathBuf>("--policy")? {
+            methods.push(Method::Proposed { policy });
+        }
+        if let Some(policy) = flags.optional::<PathBuf>("--mle-policy")? {
+            methods.push(Method::DqnMle { policy });
+        }
+        if !flags.get("--no-random", false)? {
+            methods.push(Method::Random);
+        }
+        if methods.is_empty() {
+            return Err(format!("nothing to evaluate\n\n{USAGE}"));
+        }
+        let plan = EvalPlan {
+            episodes: flags.get("--episodes", 100)?,
+            particles: flags.get("--particles", 300)?,
+            threads: flags.get("--threads", 2)?,
+            seed: flags.get("--seed", 1)?,
+        };
+        let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
+        if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {
+            return Err("--encoder-sigma-scale must be a positive number".into());
+        }
+        if plan.episodes == 0 || plan.particles < 2 || plan.threads == 0 {
+            return Err(
+                "--episodes and --threads must be at least 1, --particles at least 2".into(),
+            );
+        }
+        Ok(Self {
+            task: flags.required_path("--task")?,
+            methods,
+            plan,
+            encoder_sigma_scale,
+            out: flags.optional("--out")?,
+        })
+    }
+}

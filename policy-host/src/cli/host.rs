@@ -1,0 +1,72 @@
+//! `proprio-policy-host`: the process.
+
+use std::path::PathBuf;
+
+use super::Flags;
+
+/// Command-line help.
+pub const USAGE: &str = "usage: proprio-policy-host --task FILE --policy FILE [options]
+
+The high-level controller: at a fixed rate, the newest Belief goes through the policy network
+(ONNX, under tract) and the controller with the highest Q-value is published as a
+ControllerChoice. The model is checked against the task and its golden file at start.
+
+options:
+  --task FILE            task file (TOML), required
+  --policy FILE          policy model (ONNX, with FILE's .golden.toml beside it), required
+  --prefix NAME          service name prefix [proprio]
+  --period-s X           time between decisions [0.5]
+  --choices N            stop after N choices [run until SIGINT/SIGTERM]
+  --output-dir DIR       folder for the inference-latency histogram [.]";
+
+/// What the command line says.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HostCli {
+    /// The task file.
+    pub task: PathBuf,
+    /// The model.
+    pub policy: PathBuf,
+    /// Service prefix.
+    pub prefix: String,
+    /// Decision period (ns).
+    pub period_ns: u64,
+    /// Stop after this many choices.
+    pub max_choices: Option<u64>,
+    /// Folder for the histogram.
+    pub output_dir: PathBuf,
+}
+
+impl HostCli {
+    /// Parses the arguments (without the program name).
+    pub fn parse(args: &[String]) -> Result<Self, String> {
+        let flags = Flags::parse(
+            args,
+            &[
+                "--task",
+                "--policy",
+                "--prefix",
+                "--period-s",
+                "--choices",
+                "--output-dir",
+            ],
+            USAGE,
+        )?;
+        let period_s: f64 = flags.get("--period-s", 0.5)?;
+        if !(period_s.is_finite() && (0.005..=60.0).contains(&period_s)) {
+            return Err(format!("--period-s: {period_s} is not in [0.005, 60] s"));
+        }
+        let prefix = flags
+            .text("--prefix")
+            .unwrap_or(shm_types::DEFAULT_PREFIX)
+            .to_string();
+        shm_types::validate_prefix(&prefix).map_err(|e| format!("--prefix: {e}"))?;
+        Ok(Self {
+            task: flags.required_path("--task")?,
+            policy: flags.required_path("--policy")?,
+            prefix,
+            period_ns: (period_s * 1e9).round() as u64,
+            max_choices: flags.optional("--choices")?,
+            output_dir: flags.get("--output-dir", PathBuf::from("."))?,
+        })
+    }
+}

@@ -1,0 +1,73 @@
+//! The command lines of the policy-host binaries: `proprio-policy-host` (the process),
+//! `proprio-train` and `proprio-eval`. Every option takes one value (`--flag VALUE`); an
+//! unknown option, a missing value or a value of the wrong kind is an error that names the
+//! option and prints the usage.
+
+pub mod eval;
+pub mod host;
+pub mod train;
+
+use std::path::PathBuf;
+use std::str::FromStr;
+
+/// Parsed `--flag value` pairs, checked against the options a binary knows.
+pub struct Flags {
+    pairs: Vec<(String, String)>,
+    usage: &'static str,
+}
+
+impl Flags {
+    /// Splits `args` into pairs; `known` lists the accepted flags.
+    pub fn parse(args: &[String], known: &[&str], usage: &'static str) -> Result<Self, String> {
+        let mut pairs = Vec::new();
+        let mut rest = args.iter();
+        while let Some(flag) = rest.next() {
+            if flag == "--help" || flag == "-h" {
+                return Err(usage.to_string());
+            }
+            if !known.contains(&flag.as_str()) {
+                return Err(format!("unknown option {flag}\n\n{usage}"));
+            }
+            let value = rest
+                .next()
+                .ok_or_else(|| format!("{flag} needs a value\n\n{usage}"))?;
+            pairs.push((flag.clone(), value.clone()));
+        }
+        Ok(Self { pairs, usage })
+    }
+
+    /// The last value given for `flag`.
+    pub fn text(&self, flag: &str) -> Option<&str> {
+        self.pairs
+            .iter()
+            .rev()
+            .find(|(f, _)| f == flag)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// The value of `flag` parsed as `T`, or `default` if it is absent.
+    pub fn get<T: FromStr>(&self, flag: &str, default: T) -> Result<T, String> {
+        Ok(self.optional(flag)?.unwrap_or(default))
+    }
+
+    /// The value of `flag` parsed as `T`, if given.
+    pub fn optional<T: FromStr>(&self, flag: &str) -> Result<Option<T>, String> {
+        let Some(v) = self.text(flag) else {
+            return Ok(None);
+        };
+        v.parse().map(Some).map_err(|_| {
+            let kind = std::any::type_name::<T>()
+                .rsplit("::")
+                .next()
+                .unwrap_or("value");
+            format!("{flag}: `{v}` is not a valid {kind}\n\n{}", self.usage)
+        })
+    }
+
+    /// A path that must be given.
+    pub fn required_path(&self, flag: &str) -> Result<PathBuf, String> {
+        self.text(flag)
+            .map(PathBuf::from)
+            .ok_or_else(|| format!("{flag} is required\n\n{}", self.usage))
+    }
+}

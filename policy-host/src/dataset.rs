@@ -1,0 +1,256 @@
+//! Rollouts on disk, and the transitions Q-learning trains on.
+//!
+//! # File format (`.episodes`, little-endian)
+//!
+//! ```text
+//! magic  b"PRPEPIS1"                      8 bytes
+//! feature_len u32, n_controllers u32
+//! then per episode:
+//!   seed u64, outcome u8, n_actions u32, steps u64,
+//!   observations: (n_actions + 1) × feature_len f32,
+//!   actions: n_actions × u32
+//! ```
+//!
+//! A reader checks the magic, the sizes, the outcome codes and the action range, and refuses a
+//! truncated or inconsistent file with the offset of the problem.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+use crate::episode::{Episode, Outcome};
+
+const MAGIC: &[u8; 8] = b"PRPEPIS1";
+
+/// Why a file of episodes cannot be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    /// The file could not be opened, read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Its content is not a valid episodes file.
+    #[error("{path}: at byte {offset}: {reason}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// Where the problem starts.
+        offset: usize,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Episodes of one task, with the shapes they share.
+#[derive(Clone, Debug, Default)]
+pub struct Rollouts {
+    /// Length of every observation.
+    pub feature_len: usize,
+    /// Controllers the actions index.
+    pub n_controllers: usize,
+    /// The episodes.
+    pub episodes: Vec<Episode>,
+}
+
+fn outcome_code(outcome: Outcome) -> u8 {
+    match outcome {
+        Outcome::Success => 0,
+        Outcome::Timeout => 1,
+        Outcome::LoadLimit => 2,
+        Outcome::ObjectLost => 3,
+    }
+}
+
+fn outcome_of(code: u8) -> Option<Outcome> {
+    [
+        Outcome::Success,
+        Outcome::Timeout,
+        Outcome::LoadLimit,
+        Outcome::ObjectLost,
+    ]
+    .get(code as usize)
+    .copied()
+}
+
+impl Rollouts {
+    /// Writes every episode to `path`.
+    pub fn save(&self, path: &Path) -> Result<(), DatasetError> {
+        let io = |source| DatasetError::Io {
+            path: path.into(),
+            source,
+        };
+        let mut out = Vec::new();
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&(self.feature_len as u32).to_le_bytes());
+        out.extend_from_slice(&(self.n_controllers as u32).to_le_bytes());
+        for e in &self.episodes {
+            out.extend_from_slice(&e.seed.to_le_bytes());
+            out.push(outcome_code(e.outcome));
+            out.extend_from_slice(&(e.actions.len() as u32).to_le_bytes());
+            out.extend_from_slice(&e.steps.to_le_bytes());
+            for value in e.observations.iter().flatten() {
+                out.extend_from_slice(&value.to_le_bytes());
+            }
+            for a in &e.actions {
+                out.extend_from_slice(&a.to_le_bytes());
+            }
+        }
+        let mut file = std::fs::File::create(path).map_err(io)?;
+        file.write_all(&out).map_err(io)
+    }
+
+    /// Reads a file written by [`Rollouts::save`].
+    pub fn load(path: &Path) -> Result<Self, DatasetError> {
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_to_end(&mut bytes))
+            .map_err(|source| DatasetError::Io {
+                path: path.into(),
+                source,
+            })?;
+        let mut reader = Reader {
+            bytes: &bytes,
+            at: 0,
+            path,
+        };
+        reader.expect_magic()?;
+        let feature_len = reader.u32()? as usize;
+        let n_controllers = reader.u32()? as usize;
+        let mut episodes = Vec::new();
+        while reader.at < bytes.len() {
+            episodes.push(reader.episode(feature_len, n_controllers)?);
+        }
+        Ok(Self {
+            feature_len,
+            n_controllers,
+            episodes,
+        })
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+    path: &'a Path,
+}
+
+impl Reader<'_> {
+    fn error(&self, reason: impl Into<String>) -> DatasetError {
+        DatasetError::Format {
+            path: self.path.into(),
+            offset: self.at,
+            reason: reason.into(),
+        }
+    }
+
+    fn take<const N: usize>(&mut self) -> Result<[u8; N], DatasetError> {
+        let slice = self
+            .bytes
+            .get(self.at..self.at + N)
+            .ok_or_else(|| self.error("the file ends inside a record"))?;
+        self.at += N;
+        Ok(slice.try_into().expect("length checked"))
+    }
+
+    fn u32(&mut self) -> Result<u32, DatasetError> {
+        self.take::<4>().map(u32::from_le_bytes)
+    }
+
+    fn u64(&mut self) -> Result<u64, DatasetError> {
+        self.take::<8>().map(u64::from_le_bytes)
+    }
+
+    fn expect_magic(&mut self) -> Result<(), DatasetError> {
+        if &self.take::<8>()? != MAGIC {
+            self.at = 0;
+            return Err(self.error("not a proprio episodes file (bad magic)"));
+        }
+        Ok(())
+    }
+
+    fn episode(
+        &mut self,
+        feature_len: usize,
+        n_controllers: usize,
+    ) -> Result<Episode, DatasetError> {
+        let seed = self.u64()?;
+        let code = self.take::<1>()?[0];
+        let outcome =
+            outcome_of(code).ok_or_else(|| self.error(format!("unknown outcome {code}")))?;
+        let n_actions = self.u32()? as usize;
+        let steps = self.u64()?;
+        let mut observations = Vec::with_capacity(n_actions + 1);
+        for _ in 0..=n_actions {
+            let mut o = Vec::with_capacity(feature_len);
+            for _ in 0..feature_len {
+                let v = f32::from_le_bytes(self.take::<4>()?);
+                if !v.is_finite() {
+                    return Err(self.error("non-finite feature"));
+                }
+                o.push(v);
+            }
+            observations.push(o);
+        }
+        let mut actions = Vec::with_capacity(n_actions);
+        for _ in 0..n_actions {
+            let a = self.u32()?;
+            if a as usize >= n_controllers {
+                return Err(self.error(format!("action {a} of {n_controllers} controllers")));
+            }
+            actions.push(a);
+        }
+        Ok(Episode {
+            seed,
+            outcome,
+            observations,
+            actions,
+            steps,
+            starved_steps: 0,
+            fallback_cycles: 0,
+        })
+    }
+}
+
+/// One step of experience: s, a, s′ and whether s′ ends the episode, with its cost.
+#[derive(Clone, Copy, Debug)]
+pub struct Transition<'a> {
+    /// Features before the action.
+    pub observation: &'a [f32],
+    /// The controller chosen.
+    pub action: u32,
+    /// Features at the next decision.
+    pub next: &'a [f32],
+    /// The reward: −1 per action (paper, IV-C), and a failure's penalty on the last.
+    pub reward: f32,
+    /// The next state is terminal: no value beyond it.
+    pub terminal: bool,
+}
+
+/// The transitions of `episode`. A success ends in a terminal state of value 0; a failure
+/// (load limit, object lost) in a terminal state that costs `failure_penalty` more, so that
+/// ending the episode by failing is never cheaper than going on; a timeout is not terminal,
+/// since the state itself is not (its value is bootstrapped).
+pub fn transitions(
+    episode: &Episode,
+    failure_penalty: f32,
+) -> impl Iterator<Item = Transition<'_>> {
+    let last = episode.actions.len().saturating_sub(1);
+    episode.actions.iter().enumerate().map(move |(k, a)| {
+        let final_step = k == last;
+        let failed = matches!(episode.outcome, Outcome::LoadLimit | Outcome::ObjectLost);
+        Transition {
+            observation: &episode.observations[k],
+            action: *a,
+            next: &episode.observations[k + 1],
+            reward: if final_step && failed {
+                -1.0 - failure_penalty
+            } else {
+                -1.0
+            },
+            terminal: final_step && episode.outcome.is_terminal(),
+        }
+    })
+}

@@ -1,0 +1,219 @@
+//! The evaluation harness: a task, fixed seeds, and the methods of the paper's Tables I and II
+//! side by side, written as a Markdown table.
+//!
+//! Evaluation seeds are `EVAL_SEED_BASE + i`; training draws its seeds through
+//! [`crate::train::training_seeds`], a hash that does not produce these small numbers, so no
+//! evaluation episode was seen in training.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use model::task::Task;
+
+use crate::episode::{
+    Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings,
+};
+use crate::rollout::{ChooserSpec, run_episodes};
+use crate::train::metadata;
+
+/// The first evaluation seed.
+pub const EVAL_SEED_BASE: u64 = 10_000_000;
+
+/// The evaluation seeds: `count` of them from [`EVAL_SEED_BASE`].
+pub fn eval_seeds(count: usize) -> Vec<u64> {
+    (0..count as u64).map(|i| EVAL_SEED_BASE + i).collect()
+}
+
+/// One method of the comparison.
+#[derive(Clone, Debug)]
+pub enum Method {
+    /// The proposed policy on the compressed belief.
+    Proposed {
+        /// Its ONNX file.
+        policy: PathBuf,
+    },
+    /// A policy trained with full observability, fed the particles' Gaussian MLE.
+    DqnMle {
+        /// Its ONNX file.
+        policy: PathBuf,
+    },
+    /// Uniformly random controller switching on the compressed belief.
+    Random,
+}
+
+impl Method {
+    /// The row label, as in the paper.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::Proposed { .. } => "proposed",
+            Self::DqnMle { .. } => "DQN+MLE",
+            Self::Random => "random controllers",
+        }
+    }
+
+    fn observability(&self) -> Observability {
+        match self {
+            Self::Proposed { .. } | Self::Random => Observability::Partial,
+            Self::DqnMle { .. } => Observability::Mle,
+        }
+    }
+}
+
+/// What one method scored.
+#[derive(Clone, Debug)]
+pub struct MethodResult {
+    /// Row label.
+    pub label: &'static str,
+    /// The policy file, if any.
+    pub policy: Option<PathBuf>,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Episodes that reached the goal.
+    pub successes: usize,
+    /// Mean time to goal of the successes (s).
+    pub mean_cost_s: Option<f64>,
+    /// Failures by kind: timeout, load limit, object lost.
+    pub failures: [usize; 3],
+    /// Wall time of the method's episodes (s).
+    pub wall_s: f64,
+}
+
+impl MethodResult {
+    /// Success rate in percent.
+    pub fn success_percent(&self) -> f64 {
+        100.0 * self.successes as f64 / self.episodes.max(1) as f64
+    }
+}
+
+/// Settings of an evaluation.
+#[derive(Clone, Debug)]
+pub struct EvalPlan {
+    /// Episodes per method.
+    pub episodes: usize,
+    /// The estimator's particles (the paper: 300).
+    pub particles: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Seed of the random method's choices.
+    pub seed: u64,
+}
+
+/// Runs `method` on the evaluation seeds.
+pub fn evaluate(
+    task: &Task,
+    method: &Method,
+    plan: &EvalPlan,
+) -> Result<MethodResult, EpisodeError> {
+    let settings = RunnerSettings {
+        observability: method.observability(),
+        estimator: estimator::EstimatorConfig {
+            particles: plan.particles,
+            ..Default::default()
+        },
+        rt: rt_loop::config::RtConfig::default(),
+    };
+    let runner = EpisodeRunner::new(task, settings.clone())?;
+    let dt_s = task.physics.dt_s;
+    let expected = metadata(task, &runner, method.observability());
+    let seeds = eval_seeds(plan.episodes);
+    let started = Instant::now();
+    let (spec, policy) = match method {
+        Method::Proposed { policy } | Method::DqnMle { policy } => (
+            ChooserSpec::Policy {
+                path: policy,
+                metadata: &expected,
+            },
+            Some(policy.clone()),
+        ),
+        Method::Random => (ChooserSpec::Random { seed: plan.seed }, None),
+    };
+    let episodes = run_episodes(task, &settings, &seeds, spec, plan.threads, method.label())?;
+    Ok(summarise(
+        method.label(),
+        policy,
+        &episodes,
+        dt_s,
+        started.elapsed().as_secs_f64(),
+    ))
+}
+
+fn summarise(
+    label: &'static str,
+    policy: Option<PathBuf>,
+    episodes: &[Episode],
+    dt_s: f64,
+    wall_s: f64,
+) -> MethodResult {
+    let successes: Vec<&Episode> = episodes
+        .iter()
+        .filter(|e| e.outcome == Outcome::Success)
+        .collect();
+    let count = |o: Outcome| episodes.iter().filter(|e| e.outcome == o).count();
+    let mean_cost_s = (!successes.is_empty()).then(|| {
+        successes.iter().map(|e| e.duration_s(dt_s)).sum::<f64>() / successes.len() as f64
+    });
+    MethodResult {
+        label,
+        policy,
+        episodes: episodes.len(),
+        successes: successes.len(),
+        mean_cost_s,
+        failures: [
+            count(Outcome::Timeout),
+            count(Outcome::LoadLimit),
+            count(Outcome::ObjectLost),
+        ],
+        wall_s,
+    }
+}
+
+/// The facts a table is printed with.
+pub struct TableContext<'a> {
+    /// The task file.
+    pub task_file: &'a Path,
+    /// The task.
+    pub task: &'a Task,
+    /// The plan.
+    pub plan: &'a EvalPlan,
+    /// A heading for the condition (for example "σ_nom = 1.0 deg").
+    pub condition: String,
+}
+
+/// The results as Markdown, in the layout of the paper's Tables I and II.
+pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
+    let plan = context.plan;
+    let mut out = format!(
+        "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles, {} worker threads.\n\
+         Cost: mean time to goal of the successful episodes.\n\n\
+         | method | success | cost (s) | timeout | load limit | object lost | wall time (s) | policy |\n\
+         |---|---|---|---|---|---|---|---|\n",
+        context.task.name,
+        context.condition,
+        plan.episodes,
+        EVAL_SEED_BASE,
+        EVAL_SEED_BASE + plan.episodes.saturating_sub(1) as u64,
+        plan.particles,
+        plan.threads,
+    );
+    for r in results {
+        let cost = r.mean_cost_s.map_or("–".to_string(), |c| format!("{c:.1}"));
+        let policy = r
+            .policy
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .map_or("–".to_string(), |p| format!("`{}`", p.to_string_lossy()));
+        out += &format!(
+            "| {} | {:.1}% ({}/{}) | {cost} | {} | {} | {} | {:.0} | {policy} |\n",
+            r.label,
+            r.success_percent(),
+            r.successes,
+            r.episodes,
+            r.failures[0],
+            r.failures[1],
+            r.failures[2],
+            r.wall_s,
+        );
+    }
+    out += &format!("\nTask file: `{}`.\n", context.task_file.display());
+    out
+}

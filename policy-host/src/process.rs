@@ -1,0 +1,290 @@
+//! The policy-host process: the latest belief in, a controller choice out, at 2 Hz.
+//!
+//! Each decision takes the newest valid `Belief`, turns it into features (the layout shared with
+//! training, [`crate::features`]), runs the network under tract and publishes the arg-max as a
+//! `ControllerChoice` that carries the Q-values and the belief's sequence number. A belief that
+//! says the estimator re-initialised (a new episode, or a restart) is decided on at once, so the
+//! first choice of an episode does not wait for the next period. Without a fresh belief nothing
+//! is published: rt-loop keeps the last choice, and holds when that grows stale.
+//!
+//! tract allocates on every run; this process is not the real-time loop, so that is acceptable.
+//! Its plan, the input tensor's buffer and the output vector are built once and reused.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use hdrhistogram::Histogram;
+use ipc::clock::monotonic_ns;
+use ipc::{Ipc, IpcError, Publisher, Subscriber, signals};
+use shm_types::{
+    Belief, BeliefFlags, Channel, ControllerChoice, Health, ProcessKind, ProcessState,
+};
+
+use crate::episode::chooser::argmax;
+use crate::features::{BELIEF_LAYOUT, FeatureLayout};
+use crate::onnx::PolicyMetadata;
+use crate::policy::{Policy, PolicyError};
+use model::task::Task;
+
+/// Loads a belief policy for `task` as the process runs it: the estimator's default number of
+/// mixture components, and the controllers rt-loop builds from the task's target grid.
+pub fn load_for_task(path: &Path, task: &Task) -> Result<(Policy, FeatureLayout), PolicyError> {
+    let robot = task
+        .robot_model()
+        .map_err(|e| PolicyError::Task(e.to_string()))?;
+    let components = estimator::EstimatorConfig::default().components;
+    let cycle = rt_loop::setup::build_cycle(task, &rt_loop::config::RtConfig::default())
+        .map_err(|e| PolicyError::Task(e.to_string()))?;
+    let layout = FeatureLayout::of(task, robot.dof(), components);
+    let expected = PolicyMetadata {
+        task: task.name.clone(),
+        layout: BELIEF_LAYOUT.into(),
+        n_joints: layout.n_joints,
+        n_components: layout.n_components,
+        n_controllers: cycle.grid().n_controllers(components),
+    };
+    Ok((Policy::load(path, &expected)?, layout))
+}
+
+/// The process's ports.
+pub struct HostPorts {
+    _ipc: Ipc,
+    belief: Subscriber<Belief>,
+    choice: Publisher<ControllerChoice>,
+    health: Publisher<Health>,
+}
+
+impl HostPorts {
+    /// Opens (or creates) the services under `prefix`.
+    pub fn open(prefix: &str) -> Result<Self, IpcError> {
+        let ipc = Ipc::new("proprio-policy-host", prefix)?;
+        Ok(Self {
+            belief: ipc.subscriber(Channel::Belief)?,
+            choice: ipc.publisher(Channel::ControllerChoice)?,
+            health: ipc.publisher(Channel::Health(ProcessKind::PolicyHost))?,
+            _ipc: ipc,
+        })
+    }
+}
+
+/// Settings of the loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HostParams {
+    /// Time between decisions (the paper: 0.5 s).
+    pub period_ns: u64,
+    /// Stop after this many choices, if set.
+    pub max_choices: Option<u64>,
+    /// Where the latency histogram goes.
+    pub output_dir: PathBuf,
+}
+
+/// What the process counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct HostCounters {
+    /// Choices published.
+    pub choices: u64,
+    /// Beliefs that failed validation or feature extraction.
+    pub rejected: u64,
+    /// Decision times with no belief newer than the last one used.
+    pub stale: u64,
+    /// Inference failures.
+    pub inference_failures: u64,
+    /// Publications that failed.
+    pub send_failures: u64,
+}
+
+/// The running policy host.
+pub struct PolicyHost {
+    policy: Policy,
+    layout: FeatureLayout,
+    ports: HostPorts,
+    params: HostParams,
+    counters: HostCounters,
+    latency: Histogram<u64>,
+    features: Vec<f32>,
+    q: Vec<f32>,
+    latest: Option<Belief>,
+    used_seq: Option<u64>,
+    next_due_ns: u64,
+    health_seq: u64,
+}
+
+/// How often the loop looks for a re-initialised belief between decisions.
+const POLL: Duration = Duration::from_millis(5);
+
+impl PolicyHost {
+    /// Assembles the process; `policy` was checked against `layout` at load.
+    pub fn new(
+        policy: Policy,
+        layout: FeatureLayout,
+        ports: HostPorts,
+        params: HostParams,
+    ) -> Self {
+        let n_controllers = policy.metadata().n_controllers;
+        Self {
+            features: vec![0.0; layout.belief_len()],
+            q: vec![0.0; n_controllers],
+            latency: ipc::histogram::new_ns(),
+            policy,
+            layout,
+            ports,
+            params,
+            counters: HostCounters::default(),
+            latest: None,
+            used_seq: None,
+            next_due_ns: 0,
+            health_seq: 0,
+        }
+    }
+
+    /// What the process counted.
+    pub fn counters(&self) -> &HostCounters {
+        &self.counters
+    }
+
+    /// Runs until SIGINT/SIGTERM or the configured number of choices.
+    pub fn run(&mut self) {
+        self.publish_health(ProcessState::Starting);
+        while !self.finished() {
+            self.poll();
+            std::thread::sleep(POLL);
+        }
+        self.publish_health(ProcessState::Stopping);
+    }
+
+    fn finished(&self) -> bool {
+        signals::termination_requested()
+            || self
+                .params
+                .max_choices
+                .is_some_and(|max| self.counters.choices >= max)
+    }
+
+    /// Takes the waiting beliefs and decides if a decision is due; returns whether it decided.
+    pub fn poll(&mut self) -> bool {
+        let restarted = self.receive();
+        let now = monotonic_ns();
+        // An early decision at most every fifth of a period: a filter that re-initialises often
+        // (falling behind under load) must not turn the policy into a fast one.
+        let early = restarted && now + self.params.period_ns * 4 / 5 >= self.next_due_ns;
+        if !(early || now >= self.next_due_ns) {
+            return false;
+        }
+        self.next_due_ns = now + self.params.period_ns;
+        let decided = self.decide();
+        if self.health_seq == 0 || (self.counters.choices + self.counters.stale).is_multiple_of(4) {
+            let state = if decided {
+                ProcessState::Running
+            } else {
+                ProcessState::Degraded
+            };
+            self.publish_health(state);
+        }
+        decided
+    }
+
+    /// Keeps the newest valid belief; returns whether one of the new ones re-initialised.
+    fn receive(&mut self) -> bool {
+        let mut restarted = false;
+        while let Ok(Some(sample)) = self.ports.belief.receive() {
+            let belief = *sample.payload();
+            if belief.validate().is_err() {
+                self.counters.rejected += 1;
+                continue;
+            }
+            restarted |= belief.flags & BeliefFlags::REINITIALISED != 0;
+            self.latest = Some(belief);
+        }
+        restarted
+    }
+
+    fn decide(&mut self) -> bool {
+        let Some(belief) = self.latest else {
+            self.counters.stale += 1;
+            return false;
+        };
+        if self.used_seq == Some(belief.header.seq) {
+            self.counters.stale += 1;
+            return false;
+        }
+        self.used_seq = Some(belief.header.seq);
+        let start = monotonic_ns();
+        if self
+            .layout
+            .write_belief(&belief, &mut self.features)
+            .is_err()
+        {
+            self.counters.rejected += 1;
+            return false;
+        }
+        if self.policy.q_values(&self.features, &mut self.q).is_err() {
+            self.counters.inference_failures += 1;
+            return false;
+        }
+        let index = argmax(&self.q);
+        let choice = ControllerChoice::new(
+            self.counters.choices + 1,
+            monotonic_ns(),
+            belief.header.seq,
+            index as u32,
+            self.q.len() as u32,
+            Some(&self.q),
+        );
+        ipc::histogram::record(&mut self.latency, monotonic_ns().saturating_sub(start));
+        match choice.map(|c| self.ports.choice.send_copy(c)) {
+            Ok(Ok(_)) => {
+                self.counters.choices += 1;
+                true
+            }
+            _ => {
+                self.counters.send_failures += 1;
+                false
+            }
+        }
+    }
+
+    /// The host's health: `cycles` counts choices, `faults` rejected beliefs and inference
+    /// failures, `stale_inputs` decisions without a new belief; `detail` is [send failures,
+    /// inference p50 (ns), inference p99 (ns), 0].
+    fn publish_health(&mut self, state: ProcessState) {
+        self.health_seq += 1;
+        let mut health = Health::new(
+            ProcessKind::PolicyHost,
+            state,
+            self.health_seq,
+            monotonic_ns(),
+        );
+        health.cycles = self.counters.choices;
+        health.faults = self.counters.rejected + self.counters.inference_failures;
+        health.stale_inputs = self.counters.stale;
+        health.detail = [
+            self.counters.send_failures,
+            self.latency.value_at_quantile(0.5),
+            self.latency.value_at_quantile(0.99),
+            0,
+        ];
+        if self.ports.health.send_copy(health).is_err() {
+            self.counters.send_failures += 1;
+        }
+    }
+
+    /// One line of what happened, and the latency histogram written as `.hgrm`.
+    pub fn finish(&self) -> String {
+        let path = self.params.output_dir.join("policy-host-inference.hgrm");
+        if let Err(e) = std::fs::create_dir_all(&self.params.output_dir)
+            .and_then(|()| ipc::histogram::write_hgrm(&path, &self.latency))
+        {
+            eprintln!("proprio-policy-host: cannot write {}: {e}", path.display());
+        }
+        let c = &self.counters;
+        format!(
+            "choices {}, rejected {}, stale {}, inference failures {}, send failures {}; {}",
+            c.choices,
+            c.rejected,
+            c.stale,
+            c.inference_failures,
+            c.send_failures,
+            ipc::histogram::summary("belief -> choice", &self.latency),
+        )
+    }
+}

@@ -1,0 +1,146 @@
+//! Many episodes, in parallel: each worker thread owns a runner; episode i runs on worker
+//! i mod threads, and everything an episode draws comes from its own seed, so the results are
+//! the same whatever the number of threads or their timing.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use model::task::Task;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::episode::chooser::{GreedyChooser, PolicyChooser, RandomChooser};
+use crate::episode::{Chooser, Episode, EpisodeError, EpisodeRunner, Outcome, RunnerSettings};
+use crate::network::QNetwork;
+use crate::policy::Policy;
+use crate::progress::Progress;
+
+/// Who chooses in the episodes.
+#[derive(Clone, Copy)]
+pub enum ChooserSpec<'a> {
+    /// Uniformly random; `seed` mixes into each episode's stream.
+    Random {
+        /// Seed of the choices.
+        seed: u64,
+    },
+    /// Greedy in a network, with exploration ε.
+    Greedy {
+        /// The network.
+        network: &'a QNetwork,
+        /// ε.
+        epsilon: f64,
+        /// Seed of the exploration.
+        seed: u64,
+    },
+    /// A deployed policy file under tract, loaded once per worker.
+    Policy {
+        /// The ONNX file.
+        path: &'a std::path::Path,
+        /// What the policy must match.
+        metadata: &'a crate::onnx::PolicyMetadata,
+    },
+}
+
+/// Runs the episodes of `seeds` with `threads` workers, showing progress as `label`.
+pub fn run_episodes(
+    task: &Task,
+    settings: &RunnerSettings,
+    seeds: &[u64],
+    chooser: ChooserSpec,
+    threads: usize,
+    label: &str,
+) -> Result<Vec<Episode>, EpisodeError> {
+    let threads = threads.clamp(1, seeds.len().max(1));
+    let done = AtomicUsize::new(0);
+    let successes = AtomicUsize::new(0);
+    let started = Instant::now();
+    let results = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|worker| {
+                let mine: Vec<(usize, u64)> = seeds
+                    .iter()
+                    .copied()
+                    .enumerate()
+                    .filter(|(i, _)| i % threads == worker)
+                    .collect();
+                let (done, successes) = (&done, &successes);
+                scope.spawn(move || work(task, settings, &mine, chooser, done, successes))
+            })
+            .collect();
+        let mut progress = Progress::new(label, seeds.len());
+        while workers.iter().any(|w| !w.is_finished()) {
+            let n = done.load(Ordering::Relaxed);
+            progress.show(
+                n,
+                &format!("{} successes", successes.load(Ordering::Relaxed)),
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        let n = done.load(Ordering::Relaxed);
+        progress.finish(
+            n,
+            &format!(
+                "{} successes in {:.0} s",
+                successes.load(Ordering::Relaxed),
+                started.elapsed().as_secs_f64()
+            ),
+        );
+        workers
+            .into_iter()
+            .map(|w| w.join().expect("a rollout worker panicked"))
+            .collect::<Vec<_>>()
+    });
+    let mut all: Vec<(usize, Episode)> = Vec::with_capacity(seeds.len());
+    for result in results {
+        all.extend(result?);
+    }
+    all.sort_by_key(|(i, _)| *i);
+    Ok(all.into_iter().map(|(_, e)| e).collect())
+}
+
+fn work(
+    task: &Task,
+    settings: &RunnerSettings,
+    mine: &[(usize, u64)],
+    spec: ChooserSpec,
+    done: &AtomicUsize,
+    successes: &AtomicUsize,
+) -> Result<Vec<(usize, Episode)>, EpisodeError> {
+    let mut runner = EpisodeRunner::new(task, settings.clone())?;
+    let mut policy = match spec {
+        ChooserSpec::Policy { path, metadata } => {
+            Some(PolicyChooser::new(Policy::load(path, metadata)?))
+        }
+        _ => None,
+    };
+    let mut out = Vec::with_capacity(mine.len());
+    for (index, seed) in mine {
+        let stream = |base: u64| ChaCha8Rng::seed_from_u64(estimator::motion::mix(base, *seed));
+        let episode = match (spec, policy.as_mut()) {
+            (_, Some(chooser)) => runner.run(*seed, chooser as &mut dyn Chooser)?,
+            (ChooserSpec::Random { seed: base }, None) => {
+                runner.run(*seed, &mut RandomChooser::new(stream(base)))?
+            }
+            (
+                ChooserSpec::Greedy {
+                    network,
+                    epsilon,
+                    seed: base,
+                },
+                None,
+            ) => runner.run(
+                *seed,
+                &mut GreedyChooser::new(network, epsilon, stream(base)),
+            )?,
+            (ChooserSpec::Policy { .. }, None) => {
+                return Err(EpisodeError::Internal("the policy was not loaded".into()));
+            }
+        };
+        if episode.outcome == Outcome::Success {
+            successes.fetch_add(1, Ordering::Relaxed);
+        }
+        done.fetch_add(1, Ordering::Relaxed);
+        out.push((*index, episode));
+    }
+    Ok(out)
+}

@@ -1,0 +1,179 @@
+//! The learner and the rollout files: a short training run lowers the TD loss, episodes survive
+//! a round trip to disk, and a damaged file is refused with the place of the damage.
+
+use policy_host::dataset::{DatasetError, Rollouts, Transition, transitions};
+use policy_host::dqn::{DqnSettings, Trainer, sample};
+use policy_host::episode::{Episode, Outcome};
+use policy_host::network::Architecture;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const FEATURES: usize = 6;
+const CONTROLLERS: usize = 3;
+/// Gradient steps of the short run.
+const STEPS: u32 = 2000;
+
+/// Synthetic episodes: random walks whose outcome the observations tell (feature 0 is +1 in an
+/// episode that fails, −1 otherwise) and whose progress they show (feature 1), so that a network
+/// can learn the values; the other features are random, fixed within an episode.
+fn episodes(count: usize, seed: u64) -> Vec<Episode> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|i| {
+            let n = rng.random_range(1..8usize);
+            let outcome = [Outcome::Success, Outcome::Timeout, Outcome::LoadLimit][i % 3];
+            let tell = if outcome == Outcome::LoadLimit {
+                1.0
+            } else {
+                -1.0
+            };
+            let context: Vec<f32> = (0..FEATURES)
+                .map(|_| rng.random_range(-1.0..1.0f32))
+                .collect();
+            let observations = (0..=n)
+                .map(|k| {
+                    let mut o = context.clone();
+                    o[0] = tell;
+                    o[1] = k as f32 / n as f32;
+                    o
+                })
+                .collect();
+            let actions = (0..n)
+                .map(|_| rng.random_range(0..CONTROLLERS as u32))
+                .collect();
+            Episode {
+                seed: i as u64,
+                outcome,
+                observations,
+                actions,
+                steps: 100 * n as u64,
+                starved_steps: 0,
+                fallback_cycles: 0,
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn a_short_training_run_on_a_fixed_seed_lowers_the_td_loss() {
+    let data = episodes(200, 1);
+    // A penalty of 5 keeps the values within what a short run can reach.
+    let set: Vec<Transition> = data.iter().flat_map(|e| transitions(e, 5.0)).collect();
+    let mut settings = DqnSettings {
+        // A fixed target: the loss measured before and after is against the same targets.
+        target_update_steps: u32::MAX,
+        ..DqnSettings::default()
+    };
+    // Ten times the paper's rate, so that the run can be short.
+    settings.adam.learning_rate = 1e-3;
+    settings.adam.l2 = 0.0;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut trainer = Trainer::new(
+        Architecture::paper(FEATURES, CONTROLLERS),
+        settings,
+        &mut rng,
+    );
+    let before = trainer.td_loss(&set);
+    for _ in 0..STEPS {
+        let batch = sample(&set, trainer.batch(), &mut rng);
+        trainer.step(&batch);
+    }
+    let after = trainer.td_loss(&set);
+    assert!(before.is_finite() && after.is_finite());
+    assert!(
+        after < 0.5 * before,
+        "TD loss {before:.4} -> {after:.4} after {STEPS} steps"
+    );
+}
+
+#[test]
+fn failures_cost_more_and_only_real_ends_are_terminal() {
+    let data = episodes(3, 2);
+    for episode in &data {
+        let all: Vec<Transition> = transitions(episode, 50.0).collect();
+        assert_eq!(all.len(), episode.actions.len());
+        let (last, rest) = all.split_last().unwrap();
+        assert!(rest.iter().all(|t| t.reward == -1.0 && !t.terminal));
+        match episode.outcome {
+            Outcome::Success => assert!(last.terminal && last.reward == -1.0),
+            Outcome::Timeout => assert!(!last.terminal && last.reward == -1.0),
+            _ => assert!(last.terminal && last.reward == -51.0),
+        }
+    }
+}
+
+fn saved(dir: &std::path::Path) -> (std::path::PathBuf, Rollouts) {
+    let rollouts = Rollouts {
+        feature_len: FEATURES,
+        n_controllers: CONTROLLERS,
+        episodes: episodes(20, 3),
+    };
+    let path = dir.join("set.episodes");
+    rollouts.save(&path).unwrap();
+    (path, rollouts)
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("proprio-training-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn episodes_survive_a_round_trip_to_disk() {
+    let dir = temp_dir("round-trip");
+    let (path, written) = saved(&dir);
+    let read = Rollouts::load(&path).unwrap();
+    assert_eq!(read.feature_len, FEATURES);
+    assert_eq!(read.n_controllers, CONTROLLERS);
+    assert_eq!(read.episodes.len(), written.episodes.len());
+    for (a, b) in written.episodes.iter().zip(&read.episodes) {
+        assert_eq!(
+            (a.seed, a.outcome, a.steps, &a.actions, &a.observations),
+            (b.seed, b.outcome, b.steps, &b.actions, &b.observations)
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+fn format_error(path: &std::path::Path) -> (usize, String) {
+    match Rollouts::load(path) {
+        Err(DatasetError::Format { offset, reason, .. }) => (offset, reason),
+        other => panic!("expected a format error, got {other:?}"),
+    }
+}
+
+#[test]
+fn damaged_episode_files_are_refused_with_the_place_of_the_damage() {
+    let dir = temp_dir("damaged");
+    let (path, _) = saved(&dir);
+    let bytes = std::fs::read(&path).unwrap();
+
+    let mut magic = bytes.clone();
+    magic[0] = b'X';
+    std::fs::write(&path, &magic).unwrap();
+    assert!(format_error(&path).1.contains("magic"));
+
+    std::fs::write(&path, &bytes[..bytes.len() - 3]).unwrap();
+    let (offset, reason) = format_error(&path);
+    assert!(reason.contains("ends inside"), "{reason}");
+    assert!(offset > 16 && offset <= bytes.len());
+
+    // The first episode's outcome code sits after the header (16 bytes) and its seed (8).
+    let mut outcome = bytes.clone();
+    outcome[24] = 9;
+    std::fs::write(&path, &outcome).unwrap();
+    assert_eq!(format_error(&path), (25, "unknown outcome 9".to_string()));
+
+    // Its first feature follows the action count (4) and the step count (8).
+    let mut feature = bytes.clone();
+    feature[37..41].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&path, &feature).unwrap();
+    assert!(format_error(&path).1.contains("non-finite"));
+
+    assert!(matches!(
+        Rollouts::load(&dir.join("missing.episodes")),
+        Err(DatasetError::Io { .. })
+    ));
+    std::fs::remove_dir_all(dir).unwrap();
+}
