@@ -229,28 +229,40 @@ pub struct Transition<'a> {
     pub terminal: bool,
 }
 
+/// What the outcomes cost, beyond −1 per action.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Costs {
+    /// Extra cost of a failure's last transition.
+    pub failure_penalty: f32,
+    /// Whether running out of actions is a failure (terminal, with the penalty) or just the
+    /// end of the data (not terminal: the state's value is bootstrapped).
+    pub timeout_is_failure: bool,
+}
+
 /// The transitions of `episode`. A success ends in a terminal state of value 0; a failure
-/// (load limit, object lost) in a terminal state that costs `failure_penalty` more, so that
-/// ending the episode by failing is never cheaper than going on; a timeout is not terminal,
-/// since the state itself is not (its value is bootstrapped).
-pub fn transitions(
-    episode: &Episode,
-    failure_penalty: f32,
-) -> impl Iterator<Item = Transition<'_>> {
+/// (load limit, object lost, and a timeout if `costs` says so) in a terminal state that costs
+/// `failure_penalty` more, so that ending the episode by failing is never cheaper than going
+/// on. Otherwise a timeout is not terminal: its last state's value is bootstrapped.
+pub fn transitions(episode: &Episode, costs: Costs) -> impl Iterator<Item = Transition<'_>> {
     let last = episode.actions.len().saturating_sub(1);
+    let failed = match episode.outcome {
+        Outcome::Success => false,
+        Outcome::Timeout => costs.timeout_is_failure,
+        Outcome::LoadLimit | Outcome::ObjectLost => true,
+    };
+    let terminal = failed || episode.outcome == Outcome::Success;
     episode.actions.iter().enumerate().map(move |(k, a)| {
         let final_step = k == last;
-        let failed = matches!(episode.outcome, Outcome::LoadLimit | Outcome::ObjectLost);
         Transition {
             observation: &episode.observations[k],
             action: *a,
             next: &episode.observations[k + 1],
             reward: if final_step && failed {
-                -1.0 - failure_penalty
+                -1.0 - costs.failure_penalty
             } else {
                 -1.0
             },
-            terminal: final_step && episode.outcome.is_terminal(),
+            terminal: final_step && terminal,
         }
     })
 }

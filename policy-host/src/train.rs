@@ -16,7 +16,7 @@ use model::task::Task;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::dataset::{Rollouts, Transition, transitions};
+use crate::dataset::{Costs, Rollouts, Transition, transitions};
 use crate::dqn::{DqnSettings, Trainer, sample};
 use crate::episode::{
     Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings,
@@ -54,8 +54,8 @@ pub struct TrainingPlan {
     pub seed: u64,
     /// The learner.
     pub dqn: DqnSettings,
-    /// Extra cost of a failure's last transition (a failure must not look like a cheap end).
-    pub failure_penalty: f32,
+    /// What failures cost (a failure must not look like a cheap end).
+    pub costs: Costs,
     /// Train on the rollouts an earlier run saved in this folder (`random.episodes`,
     /// `greedy.episodes`) instead of generating them.
     pub reuse: Option<PathBuf>,
@@ -165,7 +165,7 @@ pub fn train(
     let mut curve = Vec::new();
     let random_set: Vec<Transition> = random
         .iter()
-        .flat_map(|e| transitions(e, plan.failure_penalty))
+        .flat_map(|e| transitions(e, plan.costs))
         .collect();
     fit(
         &mut trainer,
@@ -204,7 +204,7 @@ pub fn train(
     let both: Vec<Transition> = random
         .iter()
         .chain(&greedy)
-        .flat_map(|e| transitions(e, plan.failure_penalty))
+        .flat_map(|e| transitions(e, plan.costs))
         .collect();
     fit(
         &mut trainer,
@@ -396,6 +396,12 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         .map_or("–".to_string(), |p| format!("{:.4}", p.1));
     let [random_s, first_s, greedy_s, final_s] = report.wall_s;
     let total_s: f64 = report.wall_s.iter().sum();
+    let timeouts = if plan.costs.timeout_is_failure {
+        " (timeouts count as failures)"
+    } else {
+        ""
+    };
+    let penalty = format!("{}{timeouts}", plan.costs.failure_penalty);
     format!(
         "# Training `{name}`\n\n\
          Task file `{task}`, observability {obs:?}, seed {seed}.\n\n\
@@ -426,7 +432,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         lr = plan.dqn.adam.learning_rate,
         l2 = plan.dqn.adam.l2,
         target = plan.dqn.target_update_steps,
-        penalty = plan.failure_penalty,
+        penalty = penalty,
         particles = plan.runner.estimator.particles,
         threads = plan.threads,
         rs = 100.0 * report.random_success,

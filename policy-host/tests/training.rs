@@ -1,7 +1,7 @@
 //! The learner and the rollout files: a short training run lowers the TD loss, episodes survive
 //! a round trip to disk, and a damaged file is refused with the place of the damage.
 
-use policy_host::dataset::{DatasetError, Rollouts, Transition, transitions};
+use policy_host::dataset::{Costs, DatasetError, Rollouts, Transition, transitions};
 use policy_host::dqn::{DqnSettings, Trainer, sample};
 use policy_host::episode::{Episode, Outcome};
 use policy_host::network::Architecture;
@@ -58,7 +58,10 @@ fn episodes(count: usize, seed: u64) -> Vec<Episode> {
 fn a_short_training_run_on_a_fixed_seed_lowers_the_td_loss() {
     let data = episodes(200, 1);
     // A penalty of 5 keeps the values within what a short run can reach.
-    let set: Vec<Transition> = data.iter().flat_map(|e| transitions(e, 5.0)).collect();
+    let set: Vec<Transition> = data
+        .iter()
+        .flat_map(|e| transitions(e, costs(5.0, false)))
+        .collect();
     let mut settings = DqnSettings {
         // A fixed target: the loss measured before and after is against the same targets.
         target_update_steps: u32::MAX,
@@ -90,7 +93,7 @@ fn a_short_training_run_on_a_fixed_seed_lowers_the_td_loss() {
 fn failures_cost_more_and_only_real_ends_are_terminal() {
     let data = episodes(3, 2);
     for episode in &data {
-        let all: Vec<Transition> = transitions(episode, 50.0).collect();
+        let all: Vec<Transition> = transitions(episode, costs(50.0, false)).collect();
         assert_eq!(all.len(), episode.actions.len());
         let (last, rest) = all.split_last().unwrap();
         assert!(rest.iter().all(|t| t.reward == -1.0 && !t.terminal));
@@ -99,6 +102,19 @@ fn failures_cost_more_and_only_real_ends_are_terminal() {
             Outcome::Timeout => assert!(!last.terminal && last.reward == -1.0),
             _ => assert!(last.terminal && last.reward == -51.0),
         }
+        let strict: Vec<Transition> = transitions(episode, costs(50.0, true)).collect();
+        let last = strict.last().unwrap();
+        match episode.outcome {
+            Outcome::Success => assert!(last.terminal && last.reward == -1.0),
+            _ => assert!(last.terminal && last.reward == -51.0),
+        }
+    }
+}
+
+fn costs(failure_penalty: f32, timeout_is_failure: bool) -> Costs {
+    Costs {
+        failure_penalty,
+        timeout_is_failure,
     }
 }
 

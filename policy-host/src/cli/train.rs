@@ -29,6 +29,8 @@ options:
   --seed N                   seed of everything [1]
   --learning-rate X          Adam's learning rate [1e-4]
   --l2 X                     L2 kernel regularisation, coupled into the gradient [0.01]
+  --failure-penalty X        extra cost of a failure, in actions [50]
+  --timeout-is-failure BOOL  a timeout ends the episode as a failure (terminal, penalised) [false]
   --reuse DIR                train on the rollouts a run saved in DIR instead of generating them";
 
 /// What the command line says.
@@ -74,6 +76,8 @@ impl TrainCli {
                 "--learning-rate",
                 "--l2",
                 "--reuse",
+                "--failure-penalty",
+                "--timeout-is-failure",
             ],
             USAGE,
         )?;
@@ -100,7 +104,10 @@ impl TrainCli {
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,
             dqn,
-            failure_penalty: crate::train::FAILURE_PENALTY,
+            costs: crate::dataset::Costs {
+                failure_penalty: flags.get("--failure-penalty", crate::train::FAILURE_PENALTY)?,
+                timeout_is_failure: flags.get("--timeout-is-failure", false)?,
+            },
             reuse: flags.optional("--reuse")?,
         };
         if !(0.0..=1.0).contains(&plan.greedy_epsilon) {
