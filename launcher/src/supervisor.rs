@@ -214,14 +214,15 @@ impl Supervisor {
                 return Err(format!("the simulator left episode {episode} on its own"));
             }
             let t_s = (truth.header.seq - first_seq) as f64 * dt_s;
+            let check_due = t_s >= next_check_s;
+            if check_due {
+                next_check_s += period_s;
+            }
             let outcome = if self.load_limit_cycles > load_limit_start {
                 Some(Outcome::LoadLimit)
             } else if self.object_lost(&start_truth, &truth) {
                 Some(Outcome::ObjectLost)
-            } else if t_s >= next_check_s && {
-                next_check_s += period_s;
-                self.goal_reached(&truth, first_seq)
-            } {
+            } else if check_due && self.goal_reached(&truth, first_seq) {
                 Some(Outcome::Success)
             } else if t_s >= limit_s {
                 Some(Outcome::Timeout)

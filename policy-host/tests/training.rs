@@ -67,7 +67,8 @@ fn a_short_training_run_on_a_fixed_seed_lowers_the_td_loss() {
         target_update_steps: u32::MAX,
         ..DqnSettings::default()
     };
-    // Ten times the paper's rate, so that the run can be short.
+    // Ten times the paper's rate and no L2, so that the run can be short: with the paper's
+    // coupled L2 of 0.01 the same run lowers the loss by only a third (docs/decisions/0008).
     settings.adam.learning_rate = 1e-3;
     settings.adam.l2 = 0.0;
     let mut rng = ChaCha8Rng::seed_from_u64(7);

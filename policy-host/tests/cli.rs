@@ -1,0 +1,76 @@
+//! The command lines refuse what they cannot use, naming the option.
+
+use policy_host::cli::eval::EvalCli;
+use policy_host::cli::host::HostCli;
+use policy_host::cli::train::TrainCli;
+
+fn args(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+#[test]
+fn the_host_needs_a_task_and_a_policy_and_a_sane_period() {
+    let ok = HostCli::parse(&args(&[
+        "--task",
+        "t.toml",
+        "--policy",
+        "p.onnx",
+        "--period-s",
+        "0.25",
+    ]))
+    .unwrap();
+    assert_eq!(ok.period_ns, 250_000_000);
+    assert_eq!(ok.max_choices, None);
+    let missing = HostCli::parse(&args(&["--task", "t.toml"])).err().unwrap();
+    assert!(missing.starts_with("--policy is required"), "{missing}");
+    for bad in ["0", "-1", "nan", "fast"] {
+        let e = HostCli::parse(&args(&["--task", "t", "--policy", "p", "--period-s", bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--period-s"), "{bad}: {e}");
+    }
+    let unknown = HostCli::parse(&args(&["--task", "t", "--polcy", "p"]))
+        .err()
+        .unwrap();
+    assert!(unknown.starts_with("unknown option --polcy"), "{unknown}");
+    let dangling = HostCli::parse(&args(&["--task"])).err().unwrap();
+    assert!(dangling.starts_with("--task needs a value"), "{dangling}");
+}
+
+#[test]
+fn training_options_are_checked() {
+    let base = ["--task", "t.toml", "--out", "o"];
+    let plan = TrainCli::parse(&args(&base)).unwrap().plan;
+    assert_eq!(plan.dqn.gamma, 0.98);
+    assert_eq!(plan.dqn.adam.learning_rate, 1e-4);
+    assert_eq!(plan.dqn.adam.l2, 0.01);
+    for (flag, value) in [
+        ("--epsilon", "1.5"),
+        ("--observability", "mle"),
+        ("--particles", "1"),
+        ("--random-episodes", "many"),
+    ] {
+        let mut list = base.to_vec();
+        list.extend([flag, value]);
+        let e = TrainCli::parse(&args(&list)).err().unwrap();
+        assert!(
+            e.contains(flag.trim_start_matches('-').split('-').next().unwrap()),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn an_evaluation_needs_something_to_evaluate() {
+    let e = EvalCli::parse(&args(&["--task", "t", "--no-random", "true"]))
+        .err()
+        .unwrap();
+    assert!(e.starts_with("nothing to evaluate"), "{e}");
+    let cli = EvalCli::parse(&args(&["--task", "t", "--policy", "p.onnx"])).unwrap();
+    assert_eq!(cli.methods.len(), 2);
+    assert_eq!((cli.plan.episodes, cli.plan.particles), (100, 300));
+    let e = EvalCli::parse(&args(&["--task", "t", "--encoder-sigma-scale", "0"]))
+        .err()
+        .unwrap();
+    assert!(e.contains("--encoder-sigma-scale"), "{e}");
+}
