@@ -70,6 +70,8 @@ pub struct TrainingReport {
     pub greedy_success: f64,
     /// Transitions in the random and in both sets.
     pub transitions: (usize, usize),
+    /// Random and greedy episodes trained on (run or reused).
+    pub episodes: (usize, usize),
     /// Wall time of each part (s): random rollouts, first training, greedy rollouts, final
     /// training.
     pub wall_s: [f64; 4],
@@ -141,22 +143,8 @@ pub fn train(
     let mut wall_s = [0.0; 4];
 
     let clock = Instant::now();
-    let random = match &plan.reuse {
-        Some(dir) => load(dir, "random", inputs, actions)?,
-        None => {
-            let seeds = training_seeds(plan.seed, 1, plan.random_episodes);
-            let spec = ChooserSpec::Random { seed: plan.seed };
-            run_episodes(
-                task,
-                &plan.runner,
-                &seeds,
-                spec,
-                plan.threads,
-                "random episodes",
-            )?
-        }
-    };
-    save(out, "random", inputs, actions, &random)?;
+    let spec = ChooserSpec::Random { seed: plan.seed };
+    let random = stage_rollouts(task, plan, out, Stage::RANDOM, spec, (inputs, actions))?;
     wall_s[0] = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
@@ -178,26 +166,12 @@ pub fn train(
     wall_s[1] = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
-    let greedy = match &plan.reuse {
-        Some(dir) => load(dir, "greedy", inputs, actions)?,
-        None => {
-            let seeds = training_seeds(plan.seed, 2, plan.greedy_episodes);
-            let spec = ChooserSpec::Greedy {
-                network: &trainer.online,
-                epsilon: plan.greedy_epsilon,
-                seed: plan.seed,
-            };
-            run_episodes(
-                task,
-                &plan.runner,
-                &seeds,
-                spec,
-                plan.threads,
-                "greedy episodes",
-            )?
-        }
+    let spec = ChooserSpec::Greedy {
+        network: &trainer.online,
+        epsilon: plan.greedy_epsilon,
+        seed: plan.seed,
     };
-    save(out, "greedy", inputs, actions, &greedy)?;
+    let greedy = stage_rollouts(task, plan, out, Stage::GREEDY, spec, (inputs, actions))?;
     wall_s[2] = clock.elapsed().as_secs_f64();
 
     let clock = Instant::now();
@@ -222,6 +196,7 @@ pub fn train(
         random_success: success_rate(&random),
         greedy_success: success_rate(&greedy),
         transitions: (random_set.len(), both.len()),
+        episodes: (random.len(), greedy.len()),
         wall_s,
         curve,
         model,
@@ -271,6 +246,51 @@ fn save(
     };
     let path = out.join(format!("{stage}.episodes"));
     rollouts.save(&path).map_err(|e| write_error(&path, e))
+}
+
+/// A rollout stage of the scheme: its file name, its seed stream and its progress label.
+#[derive(Clone, Copy)]
+struct Stage {
+    name: &'static str,
+    seed_stream: u64,
+    label: &'static str,
+    count: fn(&TrainingPlan) -> usize,
+}
+
+impl Stage {
+    const RANDOM: Self = Self {
+        name: "random",
+        seed_stream: 1,
+        label: "random episodes",
+        count: |plan| plan.random_episodes,
+    };
+    const GREEDY: Self = Self {
+        name: "greedy",
+        seed_stream: 2,
+        label: "greedy episodes",
+        count: |plan| plan.greedy_episodes,
+    };
+}
+
+/// The episodes of `stage`: loaded from the plan's `reuse` folder, or run with `spec`; saved
+/// into `out` either way. `shape` is (features, controllers).
+fn stage_rollouts(
+    task: &Task,
+    plan: &TrainingPlan,
+    out: &Path,
+    stage: Stage,
+    spec: ChooserSpec,
+    shape: (usize, usize),
+) -> Result<Vec<Episode>, TrainingError> {
+    let episodes = match &plan.reuse {
+        Some(dir) => load(dir, stage.name, shape.0, shape.1)?,
+        None => {
+            let seeds = training_seeds(plan.seed, stage.seed_stream, (stage.count)(plan));
+            run_episodes(task, &plan.runner, &seeds, spec, plan.threads, stage.label)?
+        }
+    };
+    save(out, stage.name, shape.0, shape.1, &episodes)?;
+    Ok(episodes)
 }
 
 /// The rollouts of `stage` saved in `dir`, which must have the shapes of this task.
@@ -422,8 +442,8 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         task = task_file.display(),
         obs = plan.observability,
         seed = plan.seed,
-        re = plan.random_episodes,
-        ge = plan.greedy_episodes,
+        re = report.episodes.0,
+        ge = report.episodes.1,
         eps = plan.greedy_epsilon,
         is = plan.initial_steps,
         fs = plan.final_steps,

@@ -6,24 +6,10 @@ use policy_host::cli::eval::EvalCli;
 use policy_host::eval::{TableContext, evaluate, markdown};
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let cli = match EvalCli::parse(&args) {
-        Ok(cli) => cli,
-        Err(message) => {
-            eprintln!("{message}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(&cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("proprio-eval: {message}");
-            ExitCode::FAILURE
-        }
-    }
+    policy_host::cli::main_of("proprio-eval", EvalCli::parse, run)
 }
 
-fn run(cli: &EvalCli) -> Result<(), String> {
+fn run(cli: EvalCli) -> Result<(), String> {
     let mut task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
     task.encoder.sigma_deg *= cli.encoder_sigma_scale;
     let mut results = Vec::new();

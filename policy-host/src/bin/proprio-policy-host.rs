@@ -6,24 +6,10 @@ use policy_host::cli::host::HostCli;
 use policy_host::process::{HostParams, HostPorts, PolicyHost};
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let cli = match HostCli::parse(&args) {
-        Ok(cli) => cli,
-        Err(message) => {
-            eprintln!("{message}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(&cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("proprio-policy-host: {message}");
-            ExitCode::FAILURE
-        }
-    }
+    policy_host::cli::main_of("proprio-policy-host", HostCli::parse, run)
 }
 
-fn run(cli: &HostCli) -> Result<(), String> {
+fn run(cli: HostCli) -> Result<(), String> {
     ipc::signals::install_termination_handler().map_err(|e| format!("signal handler: {e}"))?;
     let task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
     let (policy, layout) =

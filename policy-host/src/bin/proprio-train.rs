@@ -5,21 +5,7 @@ use std::process::ExitCode;
 use policy_host::cli::train::TrainCli;
 
 fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let cli = match TrainCli::parse(&args) {
-        Ok(cli) => cli,
-        Err(message) => {
-            eprintln!("{message}");
-            return ExitCode::from(2);
-        }
-    };
-    match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("proprio-train: {message}");
-            ExitCode::FAILURE
-        }
-    }
+    policy_host::cli::main_of("proprio-train", TrainCli::parse, run)
 }
 
 fn run(cli: TrainCli) -> Result<(), String> {

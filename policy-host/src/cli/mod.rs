@@ -8,7 +8,33 @@ pub mod host;
 pub mod train;
 
 use std::path::PathBuf;
+use std::process::ExitCode;
 use std::str::FromStr;
+
+/// The `main` of each binary: parses the arguments (without the program name) with `parse`,
+/// then runs; a usage error prints the message and exits with 2, a failure prints
+/// `program: message` and exits with 1.
+pub fn main_of<C>(
+    program: &str,
+    parse: impl FnOnce(&[String]) -> Result<C, String>,
+    run: impl FnOnce(C) -> Result<(), String>,
+) -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cli = match parse(&args) {
+        Ok(cli) => cli,
+        Err(message) => {
+            eprintln!("{message}");
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("{program}: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
 
 /// Parsed `--flag value` pairs, checked against the options a binary knows.
 pub struct Flags {
