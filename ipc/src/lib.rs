@@ -5,6 +5,8 @@
 //! first creates a service the others can open. [`clock`] reads the monotonic clock and sleeps to
 //! absolute deadlines; [`signals`] turns SIGINT and SIGTERM into a flag the loops poll.
 //!
+//! [`rt_setup`] locks memory, pins the core and sets SCHED_FIFO for the real-time processes.
+//!
 //! [`histogram`] keeps latencies and writes them as `.hgrm` files.
 //!
 //! `shm-types` stays `no_std`; everything that needs the operating system lives here.
@@ -14,6 +16,7 @@ pub mod histogram;
 pub mod inventory;
 mod ports;
 pub mod qos;
+pub mod rt_setup;
 pub mod signals;
 
 pub use ports::{Ipc, IpcError, Listener, Notifier, Publisher, Subscriber};

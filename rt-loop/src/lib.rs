@@ -6,8 +6,9 @@
 //!   target grid from the belief, and the safe controllers.
 //! * [`qp`]: the QP and its solvers.
 //! * [`setpoint`]: the set-point integrator and the guard.
-//! * [`process`], [`wake`], [`timing`], [`recorder`], [`os`]: the process around the cycle:
-//!   iceoryx2 transport, wake-up, histograms, the flight recorder, real-time setup.
+//! * [`process`], [`wake`], [`timing`], [`recorder`]: the process around the cycle:
+//!   iceoryx2 transport, wake-up, histograms, the flight recorder. The real-time setup
+//!   (mlockall, pinning, SCHED_FIFO) is `ipc::rt_setup`, shared with the FRI bridge.
 //!
 //! The same [`tick::Cycle`] runs in-process against the simulated world for lockstep rollouts;
 //! only the transport differs.
@@ -16,7 +17,6 @@ pub mod cli;
 pub mod config;
 pub mod controllers;
 pub mod faults;
-pub mod os;
 pub mod process;
 pub mod qp;
 pub mod recorder;

@@ -68,7 +68,8 @@ fn run(cli: &Cli) -> Result<(), SetupError> {
     // The dump writer thread starts before the real-time steps, so it stays SCHED_OTHER and
     // unpinned; pinning and SCHED_FIFO apply to this thread only.
     let mut process = RtProcess::new(cycle, ports, params);
-    rt_loop::os::apply(&rt_loop::os::RtRequest {
+    ipc::rt_setup::apply(&ipc::rt_setup::RtRequest {
+        process: "proprio-rt-loop",
         lock_memory: config.lock_memory,
         cpu_core: config.cpu_core,
         fifo_priority: config.fifo_priority,

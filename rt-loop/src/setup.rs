@@ -13,9 +13,9 @@ use crate::controllers::cartesian::CartesianParams;
 use crate::controllers::grid::TargetGrid;
 use crate::controllers::limits::LimitParams;
 use crate::controllers::safe::Retract;
-use crate::os::RtRefused;
 use crate::qp::{BoxQp, ClarabelQp};
 use crate::tick::{Cycle, CycleParams, Solver};
+use ipc::rt_setup::RtRefused;
 
 /// ω of the retract move (rad/s): a 0.5 s time constant.
 const RETRACT_OMEGA: f64 = 2.0;

@@ -8,8 +8,7 @@ use model::{JointVector, Task, TaskError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shm_types::{
-    GroundTruth, Health, JointStateFlags, MessageError, MessageKind, MsgHeader, ProcessKind,
-    ProcessState, SimCommand,
+    GroundTruth, Health, JointStateFlags, MessageError, ProcessKind, ProcessState, SimCommand,
 };
 
 use super::config::{Pacing, SimConfig};
@@ -351,25 +350,7 @@ impl Simulator {
     }
 
     fn ground_truth(&self) -> GroundTruth {
-        let dof = self.world.robot().dof();
-        let pose = self.world.object_pose();
-        let (linvel, angvel) = self.world.object_velocity();
-        let q = self.world.robot_q();
-        let qd = self.world.robot_qd();
-        let mut truth = GroundTruth::zeroed();
-        truth.header = MsgHeader::new(MessageKind::GroundTruth, self.seq, 0);
-        truth.episode = self.episode;
-        truth.n_joints = dof as u32;
-        truth
-            .object_position_m
-            .copy_from_slice(pose.translation.vector.as_slice());
-        let quaternion = pose.rotation.quaternion();
-        truth.object_orientation_wxyz = [quaternion.w, quaternion.i, quaternion.j, quaternion.k];
-        truth.object_linvel_m_s.copy_from_slice(linvel.as_slice());
-        truth.object_angvel_rad_s.copy_from_slice(angvel.as_slice());
-        truth.q_true_rad[..dof].copy_from_slice(&q.as_slice()[..dof]);
-        truth.qd_true_rad_s[..dof].copy_from_slice(&qd.as_slice()[..dof]);
-        truth
+        measure::ground_truth(&self.world, self.seq, self.episode)
     }
 
     /// Health of the simulator. `faults` counts refused commands, `stale_inputs` steps spent

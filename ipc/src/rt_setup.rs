@@ -1,4 +1,5 @@
-//! Real-time setup of the process: memory locking, core pinning, SCHED_FIFO. Setup only.
+//! Real-time setup of a process: memory locking, core pinning, SCHED_FIFO. Setup only. rt-loop and
+//! the FRI bridge share it.
 //!
 //! Each step reports what it did. A step the host refuses is an error, unless the process was
 //! started with `--allow-non-rt`, when it is a loud warning and the process runs without it.
@@ -6,6 +7,8 @@
 /// What the real-time setup asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RtRequest {
+    /// Name of the process, for its log lines.
+    pub process: &'static str,
     /// `mlockall` current and future pages, and pre-fault the stack.
     pub lock_memory: bool,
     /// Pin to this CPU core.
@@ -37,13 +40,13 @@ pub fn apply(request: &RtRequest) -> Result<Vec<String>, RtRefused> {
     let mut warnings = Vec::new();
     let mut outcome = |step: &'static str, result: Result<String, String>| match result {
         Ok(done) => {
-            eprintln!("proprio-rt-loop: setup: {step}: {done}");
+            eprintln!("{}: setup: {step}: {done}", request.process);
             Ok(())
         }
         Err(reason) if request.allow_non_rt => {
             let warning =
                 format!("{step} refused ({reason}): running WITHOUT real-time guarantees");
-            eprintln!("proprio-rt-loop: WARNING: {warning}");
+            eprintln!("{}: WARNING: {warning}", request.process);
             warnings.push(warning);
             Ok(())
         }
