@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use policy_host::cli::Flags;
 
-use crate::demo::DemoPlan;
+use crate::demo::{DemoPlan, Hardware};
 
 /// Command-line help.
 pub const USAGE: &str = "usage: proprio demo [options]
@@ -23,7 +23,12 @@ options:
   --particles N        the estimator's particles [150: what keeps up beside rt-loop and the
                        simulator on a 2-core machine; the paper's 300 need more cores]
   --max-actions N      end each episode after N actions [the task's limit]
-  --output-dir DIR     logs and latency histograms [target/proprio-demo]";
+  --output-dir DIR     logs and latency histograms [target/proprio-demo]
+  --hardware sim|fake-fri
+                       the hardware role: the simulator over iceoryx2, or the FRI bridge
+                       talking to a fake KUKA controller (with the simulated robot) over
+                       loopback UDP; fake-fri runs one episode [sim]
+  --fri-port N         the bridge's UDP port with fake-fri [30200]";
 
 /// Parses `proprio`'s arguments (without the program name).
 pub fn parse(args: &[String]) -> Result<DemoPlan, String> {
@@ -42,6 +47,8 @@ pub fn parse(args: &[String]) -> Result<DemoPlan, String> {
             "--particles",
             "--max-actions",
             "--output-dir",
+            "--hardware",
+            "--fri-port",
         ],
         USAGE,
     )?;
@@ -57,7 +64,24 @@ pub fn parse(args: &[String]) -> Result<DemoPlan, String> {
         max_actions: flags.optional("--max-actions")?,
         output_dir: flags.get("--output-dir", PathBuf::from("target/proprio-demo"))?,
         prefix: format!("demo{}", std::process::id()),
+        hardware: match flags.get("--hardware", "sim".to_string())?.as_str() {
+            "sim" => Hardware::Sim,
+            "fake-fri" => Hardware::FakeFri {
+                port: flags.get("--fri-port", 30200)?,
+            },
+            other => {
+                return Err(format!(
+                    "--hardware: expected sim or fake-fri, found `{other}`"
+                ));
+            }
+        },
     };
+    if matches!(plan.hardware, Hardware::FakeFri { .. }) && plan.episodes != 1 {
+        return Err(
+            "--hardware fake-fri runs one episode (a robot behind FRI is not reset): pass --episodes 1"
+                .into(),
+        );
+    }
     if plan.episodes == 0 || plan.particles < 2 {
         return Err("--episodes must be at least 1 and --particles at least 2".into());
     }

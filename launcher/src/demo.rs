@@ -3,7 +3,9 @@
 //!
 //! It starts, each under its own service prefix:
 //! `proprio-sim` (real time) → `proprio-rt-loop` → `proprio-estimator` → `proprio-policy-host`,
-//! supervises the episodes (see [`crate::supervisor`]), stops the processes in reverse order
+//! or with [`Hardware::FakeFri`] the hardware role over FRI: `proprio-fri-bridge` first, and
+//! once the others are up `proprio-fake-kuka` (the simulated robot behind a fake KUKA
+//! controller on loopback UDP), supervises the episodes (see [`crate::supervisor`]), stops the processes in reverse order
 //! with SIGTERM, prints rt-loop's latency summary and checks that no iceoryx2 service or dead
 //! node is left behind.
 
@@ -13,7 +15,20 @@ use std::time::Duration;
 use policy_host::episode::Outcome;
 
 use crate::children::{ChildError, Process, binary_dir};
-use crate::supervisor::{EpisodeReport, Supervisor};
+use crate::supervisor::{EpisodeReport, Start, Supervisor};
+
+/// Which process plays the hardware role.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hardware {
+    /// `proprio-sim` over iceoryx2.
+    Sim,
+    /// `proprio-fri-bridge` talking FRI over loopback UDP to `proprio-fake-kuka` on this port.
+    /// Its robot cannot be reset, so it runs one episode.
+    FakeFri {
+        /// UDP port of the bridge.
+        port: u16,
+    },
+}
 
 /// Settings of the main job.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +49,8 @@ pub struct DemoPlan {
     pub output_dir: PathBuf,
     /// Service prefix.
     pub prefix: String,
+    /// The hardware role.
+    pub hardware: Hardware,
 }
 
 /// What the main job found.
@@ -43,6 +60,8 @@ pub struct DemoReport {
     pub episodes: Vec<EpisodeReport>,
     /// rt-loop's latency summary lines.
     pub rt_loop_summary: Vec<String>,
+    /// The FRI bridge's summary line (with [`Hardware::FakeFri`]).
+    pub bridge_summary: Vec<String>,
     /// Processes that did not exit cleanly on SIGTERM.
     pub unclean_exits: Vec<String>,
     /// iceoryx2 services and dead nodes left behind.
@@ -71,9 +90,12 @@ pub fn run(plan: &DemoPlan) -> Result<DemoReport, String> {
     }
     let logs = plan.output_dir.join("logs");
     std::fs::create_dir_all(&logs).map_err(|e| format!("{}: {e}", logs.display()))?;
+    // The supervisor subscribes first, so that it sees each process's first health message:
+    // with FRI nothing else comes from the estimator until the fake controller starts.
+    let supervisor = Supervisor::new(&task, &plan.prefix).map_err(|e| e.to_string())?;
     let mut processes = start_all(plan, &logs).map_err(|e| e.to_string())?;
-    let result = supervise(&task, plan, &mut processes);
-    let (rt_loop_summary, unclean_exits) = stop_all(&mut processes);
+    let result = supervise(supervisor, &task, plan, &mut processes, &logs);
+    let (summaries, unclean_exits) = stop_all(&mut processes);
     let episodes = result?;
     let mut stale = ipc::inventory::services_under(&plan.prefix).map_err(|e| e.to_string())?;
     stale.extend(
@@ -84,13 +106,15 @@ pub fn run(plan: &DemoPlan) -> Result<DemoReport, String> {
     );
     Ok(DemoReport {
         episodes,
-        rt_loop_summary,
+        rt_loop_summary: summaries.rt_loop,
+        bridge_summary: summaries.bridge,
         unclean_exits,
         stale,
     })
 }
 
-/// Starts the four processes, the hardware role first.
+/// Starts the processes, the hardware role first (with FRI: the bridge; the fake controller
+/// comes once the others are up, see [`start_fake_kuka`]).
 fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, ChildError> {
     let dir = binary_dir();
     let task = plan.task.to_string_lossy().to_string();
@@ -99,8 +123,25 @@ fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, ChildError> {
     let particles = plan.particles.to_string();
     let policy = plan.policy.to_string_lossy().to_string();
     let common = ["--task", task.as_str(), "--prefix", prefix];
+    let (bind, histogram) = match plan.hardware {
+        Hardware::Sim => (String::new(), String::new()),
+        Hardware::FakeFri { port } => (
+            format!("127.0.0.1:{port}"),
+            plan.output_dir
+                .join("fri-bridge-receive-to-reply.hgrm")
+                .to_string_lossy()
+                .to_string(),
+        ),
+    };
+    let hardware: (&str, Vec<&str>) = match plan.hardware {
+        Hardware::Sim => ("proprio-sim", vec!["--pacing", "realtime"]),
+        Hardware::FakeFri { .. } => (
+            "proprio-fri-bridge",
+            vec!["--bind", &bind, "--allow-non-rt", "--histogram", &histogram],
+        ),
+    };
     let list: [(&str, Vec<&str>); 4] = [
-        ("proprio-sim", vec!["--pacing", "realtime"]),
+        hardware,
         (
             "proprio-rt-loop",
             vec!["--allow-non-rt", "--output-dir", &out],
@@ -122,6 +163,26 @@ fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, ChildError> {
     Ok(started)
 }
 
+/// The fake KUKA controller: commanding until stopped, ground truth for the supervisor.
+fn start_fake_kuka(plan: &DemoPlan, port: u16, logs: &Path) -> Result<Process, ChildError> {
+    let client = format!("127.0.0.1:{port}");
+    let seed = plan.first_seed.to_string();
+    let list = [
+        "--task",
+        &plan.task.to_string_lossy(),
+        "--client",
+        &client,
+        "--active",
+        "forever",
+        "--seed",
+        &seed,
+        "--ground-truth-prefix",
+        &plan.prefix,
+    ]
+    .map(|s| s.to_string());
+    Process::start(&binary_dir(), "proprio-fake-kuka", &list, logs)
+}
+
 fn alive(processes: &mut [Process]) -> Result<(), String> {
     if ipc::signals::termination_requested() {
         return Err("interrupted".into());
@@ -133,12 +194,17 @@ fn alive(processes: &mut [Process]) -> Result<(), String> {
 }
 
 fn supervise(
+    mut supervisor: Supervisor,
     task: &model::Task,
     plan: &DemoPlan,
-    processes: &mut [Process],
+    processes: &mut Vec<Process>,
+    logs: &Path,
 ) -> Result<Vec<EpisodeReport>, String> {
-    let mut supervisor = Supervisor::new(task, &plan.prefix).map_err(|e| e.to_string())?;
-    supervisor.wait_ready(Duration::from_secs(60), || alive(processes))?;
+    let with_sim = plan.hardware == Hardware::Sim;
+    supervisor.wait_ready(Duration::from_secs(60), with_sim, || alive(processes))?;
+    if let Hardware::FakeFri { port } = plan.hardware {
+        processes.push(start_fake_kuka(plan, port, logs).map_err(|e| e.to_string())?);
+    }
     eprintln!(
         "proprio: all processes are up; {} episodes of `{}`",
         plan.episodes, task.name
@@ -146,7 +212,8 @@ fn supervise(
     let mut reports = Vec::with_capacity(plan.episodes);
     for i in 0..plan.episodes {
         let seed = plan.first_seed + i as u64;
-        let report = supervisor.run_episode(seed, || alive(processes))?;
+        let start = if with_sim { Start::Reset } else { Start::AsIs };
+        let report = supervisor.run_episode(seed, start, || alive(processes))?;
         println!("{}", episode_line(i + 1, &report));
         reports.push(report);
     }
@@ -161,22 +228,38 @@ pub fn episode_line(number: usize, e: &EpisodeReport) -> String {
     )
 }
 
-/// Stops the processes in reverse order; returns rt-loop's summary and who exited uncleanly.
-fn stop_all(processes: &mut [Process]) -> (Vec<String>, Vec<String>) {
-    let mut summary = Vec::new();
+/// The summary lines the processes print when they stop.
+#[derive(Default)]
+struct Summaries {
+    rt_loop: Vec<String>,
+    bridge: Vec<String>,
+}
+
+/// Stops the processes in reverse order; returns their summaries and who exited uncleanly.
+fn stop_all(processes: &mut [Process]) -> (Summaries, Vec<String>) {
+    let mut summaries = Summaries::default();
     let mut unclean = Vec::new();
     for process in processes.iter_mut().rev() {
         let (clean, log) = process.stop(Duration::from_secs(10));
         if !clean {
             unclean.push(process.name().to_string());
         }
-        if process.name() == "proprio-rt-loop" {
-            summary = log
-                .lines()
-                .filter(|l| l.contains(" p50 ") || l.contains("cycles "))
-                .map(|l| l.trim_start_matches("proprio-rt-loop: ").to_string())
-                .collect();
+        match process.name() {
+            "proprio-rt-loop" => {
+                summaries.rt_loop = lines_of(&log, "proprio-rt-loop: ", &[" p50 ", "cycles "])
+            }
+            "proprio-fri-bridge" => {
+                summaries.bridge = lines_of(&log, "proprio-fri-bridge: ", &["stopped:", "STOPPED"])
+            }
+            _ => {}
         }
     }
-    (summary, unclean)
+    (summaries, unclean)
+}
+
+fn lines_of(log: &str, prefix: &str, markers: &[&str]) -> Vec<String> {
+    log.lines()
+        .filter(|l| markers.iter().any(|m| l.contains(m)))
+        .map(|l| l.trim_start_matches(prefix).to_string())
+        .collect()
 }

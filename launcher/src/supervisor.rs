@@ -42,6 +42,15 @@ pub enum SupervisorError {
     Send,
 }
 
+/// How an episode starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// The simulator resets the world with the episode's seed.
+    Reset,
+    /// The world goes on as it is (a robot behind FRI cannot be reset).
+    AsIs,
+}
+
 /// How one supervised episode went.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpisodeReport {
@@ -134,10 +143,11 @@ impl Supervisor {
     pub fn wait_ready(
         &mut self,
         timeout: Duration,
+        with_truth: bool,
         mut alive: impl FnMut() -> Result<(), String>,
     ) -> Result<(), String> {
         let start = Instant::now();
-        while !(self.truth.is_some() && self.seen.iter().all(|s| *s)) {
+        while !((self.truth.is_some() || !with_truth) && self.seen.iter().all(|s| *s)) {
             alive()?;
             if start.elapsed() > timeout {
                 let missing: Vec<String> = WATCHED
@@ -145,7 +155,7 @@ impl Supervisor {
                     .zip(self.seen)
                     .filter(|(_, s)| !s)
                     .map(|(k, _)| format!("{k:?}"))
-                    .chain(self.truth.is_none().then(|| "Sim".to_string()))
+                    .chain((with_truth && self.truth.is_none()).then(|| "Sim".to_string()))
                     .collect();
                 return Err(SupervisorError::Timeout {
                     what: format!("{} to come up", missing.join(", ")),
@@ -195,9 +205,13 @@ impl Supervisor {
     pub fn run_episode(
         &mut self,
         seed: u64,
+        start: Start,
         mut alive: impl FnMut() -> Result<(), String>,
     ) -> Result<EpisodeReport, String> {
-        let (first_seq, episode) = self.reset(seed, &mut alive)?;
+        let (first_seq, episode) = match start {
+            Start::Reset => self.reset(seed, &mut alive)?,
+            Start::AsIs => self.first_truth(&mut alive)?,
+        };
         let start_truth = self.truth.expect("reset waits for the truth");
         let dt_s = self.task.physics.dt_s;
         let period_s = self.task.episode.action_period_s;
@@ -238,6 +252,29 @@ impl Supervisor {
                     beliefs: self.beliefs - beliefs_start,
                 });
             }
+        }
+    }
+
+    /// Waits for the first ground truth of a world that is not reset (the fake FRI robot).
+    fn first_truth(
+        &mut self,
+        alive: &mut impl FnMut() -> Result<(), String>,
+    ) -> Result<(u64, u32), String> {
+        let start = Instant::now();
+        loop {
+            alive()?;
+            self.drain();
+            if let Some(t) = self.truth {
+                return Ok((t.header.seq, t.episode));
+            }
+            if start.elapsed() > Duration::from_secs(10) {
+                return Err(SupervisorError::Timeout {
+                    what: "the robot's first ground truth".to_string(),
+                    after_s: 10.0,
+                }
+                .to_string());
+            }
+            std::thread::sleep(POLL);
         }
     }
 

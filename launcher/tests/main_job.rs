@@ -5,8 +5,15 @@
 use std::path::PathBuf;
 use std::process::Command;
 
+/// The two tests each run the whole system in real time; one at a time on a 2-core machine.
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 #[test]
 fn the_main_job_completes_end_to_end() {
+    let _serial = serial();
     let output = std::env::temp_dir().join(format!("proprio-main-job-{}", std::process::id()));
     // Short episodes keep the test brief: the whole chain runs, an outcome is judged.
     // The other process binaries are built beside it by `cargo test --workspace`.
@@ -48,6 +55,50 @@ fn the_main_job_completes_end_to_end() {
     }
     assert!(stdout.contains("success rate: "), "{stdout}");
     assert!(stdout.contains("state_to_command: n "), "{stdout}");
+    assert!(stdout.contains("no shared memory left behind"), "{stdout}");
+    let _ = std::fs::remove_dir_all(&output);
+}
+
+/// The hardware role swapped for the FRI bridge, talking to the fake KUKA controller (with the
+/// simulated robot) over loopback UDP: simulator-backed fake controller + bridge + rt-loop +
+/// estimator + policy-host run an episode.
+#[test]
+fn the_whole_system_runs_an_episode_over_fri() {
+    let _serial = serial();
+    let output = std::env::temp_dir().join(format!("proprio-fri-job-{}", std::process::id()));
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .expect("a free UDP port")
+        .port();
+    let repo_root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let run = Command::new(env!("CARGO_BIN_EXE_proprio"))
+        .current_dir(repo_root)
+        .args(["demo", "--hardware", "fake-fri", "--episodes", "1"])
+        .args(["--max-actions", "6", "--particles", "60"])
+        .args(["--fri-port", &port.to_string()])
+        .arg("--output-dir")
+        .arg(&output)
+        .output()
+        .expect("proprio starts");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "proprio demo over FRI failed:\n{stdout}\n{stderr}");
+    let episode = stdout
+        .lines()
+        .find(|l| l.starts_with("episode 1 "))
+        .unwrap_or_else(|| panic!("no episode line:\n{stdout}"));
+    assert!(!episode.contains(" 0 controller choices"), "{episode}");
+    let bridge = stdout
+        .lines()
+        .find(|l| l.contains("command success rate"))
+        .unwrap_or_else(|| panic!("no bridge summary:\n{stdout}"));
+    let rate: f64 = bridge
+        .split("command success rate ")
+        .nth(1)
+        .and_then(|r| r.split(';').next())
+        .and_then(|r| r.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no rate in {bridge}"));
+    assert!(rate > 0.9, "rt-loop's commands reached the robot in {rate} of the cycles");
     assert!(stdout.contains("no shared memory left behind"), "{stdout}");
     let _ = std::fs::remove_dir_all(&output);
 }

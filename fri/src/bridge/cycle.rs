@@ -207,8 +207,9 @@ impl Bridge {
     /// Waits until rt-loop's command answering the newest state arrives, or the budget ends.
     /// Commands answering older states are dropped: a stale target never reaches the robot.
     ///
-    /// It polls with short absolute sleeps: the event listener's timed wait rides on a socket
-    /// timeout, which the kernel rounds up to whole jiffies (up to 4 ms), longer than the budget.
+    /// It polls with short absolute sleeps (`clock_nanosleep`, a high-resolution timer), so the
+    /// wait ends within 20 µs of the budget whatever the resolution of the event listener's
+    /// timed wait.
     fn await_command(&mut self, received_ns: u64) -> Option<JointCommand> {
         let deadline_ns = received_ns + self.reply_budget_ns();
         loop {

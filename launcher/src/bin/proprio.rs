@@ -44,6 +44,12 @@ fn print_report(report: &DemoReport) {
     for line in &report.rt_loop_summary {
         println!("  {line}");
     }
+    if !report.bridge_summary.is_empty() {
+        println!("FRI bridge:");
+        for line in &report.bridge_summary {
+            println!("  {line}");
+        }
+    }
     match (report.unclean_exits.is_empty(), report.stale.is_empty()) {
         (true, true) => println!("all processes exited cleanly; no shared memory left behind"),
         _ => {
