@@ -25,7 +25,9 @@ fn repo() -> PathBuf {
 fn respond(prefix: &str, stop: &AtomicBool) {
     let ipc = Ipc::new("fri-bench-responder", prefix).unwrap();
     let states = ipc.subscriber::<JointState>(Channel::JointState).unwrap();
-    let commands = ipc.publisher::<JointCommand>(Channel::JointCommand).unwrap();
+    let commands = ipc
+        .publisher::<JointCommand>(Channel::JointCommand)
+        .unwrap();
     let ready = ipc.notifier(Channel::JointCommandReady).unwrap();
     let zeros = [0.0; 7];
     let mut seq = 0;

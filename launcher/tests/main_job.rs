@@ -82,7 +82,10 @@ fn the_whole_system_runs_an_episode_over_fri() {
         .expect("proprio starts");
     let stdout = String::from_utf8_lossy(&run.stdout);
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(run.status.success(), "proprio demo over FRI failed:\n{stdout}\n{stderr}");
+    assert!(
+        run.status.success(),
+        "proprio demo over FRI failed:\n{stdout}\n{stderr}"
+    );
     let episode = stdout
         .lines()
         .find(|l| l.starts_with("episode 1 "))
@@ -98,7 +101,10 @@ fn the_whole_system_runs_an_episode_over_fri() {
         .and_then(|r| r.split(';').next())
         .and_then(|r| r.trim().parse().ok())
         .unwrap_or_else(|| panic!("no rate in {bridge}"));
-    assert!(rate > 0.9, "rt-loop's commands reached the robot in {rate} of the cycles");
+    assert!(
+        rate > 0.9,
+        "rt-loop's commands reached the robot in {rate} of the cycles"
+    );
     assert!(stdout.contains("no shared memory left behind"), "{stdout}");
     let _ = std::fs::remove_dir_all(&output);
 }

@@ -440,3 +440,49 @@ fn non_finite_and_out_of_limit_commands_never_reach_the_robot() {
     assert_eq!(outcome.summary.fault, None);
     assert_eq!(report.commands_in_active, active);
 }
+
+#[test]
+fn with_a_receive_multiplier_every_second_message_is_answered() {
+    let _serial = serial();
+    let rig = Rig::with_rt_loop("frir", |_| {});
+    let report = rig.fake(|c| c.receive_multiplier = 2);
+    let outcome = rig.finish();
+    assert_clean_protocol(&report);
+    for state in [
+        SessionState::MonitoringReady,
+        SessionState::CommandingActive,
+    ] {
+        let (sent, answered) = (report.messages_in(state), report.replies_to(state));
+        assert!(
+            answered.abs_diff(sent / 2) <= 1,
+            "{state:?}: {answered} replies to {sent} messages"
+        );
+    }
+    assert_eq!(outcome.summary.fault, None);
+    assert_eq!(report.supervision_aborts, 0);
+}
+
+#[test]
+fn the_controller_aborts_commanding_after_its_supervision_threshold() {
+    let _serial = serial();
+    // The controller gives up after 10 messages without a reply, before the bridge's own limit.
+    let rig = Rig::with_rt_loop("fria", |c| c.miss_limit = 50);
+    let mut at = 0;
+    let report = rig.fake(|c| {
+        at = active_start(c) + 100;
+        c.faults.drop_burst = Some((at, 15));
+        c.supervision.max_missing_replies = 10;
+    });
+    let outcome = rig.finish();
+    println!("{report:?}\n{:?}", outcome.summary);
+    assert_clean_protocol(&report);
+    assert_eq!(report.supervision_aborts, 1);
+    assert_eq!(report.max_missing_run, 10);
+    // Commanding ended there: the bridge saw the session leave COMMANDING_ACTIVE, and no fault.
+    assert!(
+        report.messages_in(SessionState::CommandingActive) <= 112,
+        "{report:?}"
+    );
+    assert_eq!(outcome.summary.fault, None);
+    assert_eq!(outcome.summary.session.transitions, 6);
+}
