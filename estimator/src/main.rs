@@ -55,6 +55,7 @@ fn run(cli: &Cli) -> Result<(), String> {
         output_dir: config.output_dir.clone(),
     };
     let mut process = EstimatorProcess::new(filter, ports, params);
+    let _watchdog = ipc::systemd::announce_ready("proprio-estimator", &process.heartbeat());
     process.run();
     eprintln!("proprio-estimator: {}", process.finish());
     Ok(())

@@ -74,6 +74,7 @@ pub struct EstimatorProcess {
     step_time: Histogram<u64>,
     pending: Vec<StepRecord>,
     health_seq: u64,
+    heartbeat: ipc::systemd::Heartbeat,
 }
 
 /// How long to sleep when no record waits (the hardware period is 5 ms).
@@ -90,6 +91,7 @@ impl EstimatorProcess {
             counters: ProcessCounters::default(),
             pending: Vec::with_capacity(32),
             health_seq: 0,
+            heartbeat: ipc::systemd::Heartbeat::new(),
         }
     }
 
@@ -98,10 +100,16 @@ impl EstimatorProcess {
         &self.counters
     }
 
+    /// The heartbeat the loop bumps each cycle, for the systemd watchdog feeder.
+    pub fn heartbeat(&self) -> ipc::systemd::Heartbeat {
+        self.heartbeat.clone()
+    }
+
     /// Runs until SIGINT/SIGTERM or the configured number of beliefs.
     pub fn run(&mut self) {
         self.publish_health(ProcessState::Starting);
         while !self.finished() {
+            self.heartbeat.beat();
             if !self.step_once() {
                 std::thread::sleep(IDLE_SLEEP);
             }

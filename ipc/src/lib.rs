@@ -7,6 +7,9 @@
 //!
 //! [`rt_setup`] locks memory, pins the core and sets SCHED_FIFO for the real-time processes.
 //!
+//! [`systemd`] tells systemd when a process is ready and feeds its watchdog from a thread of its
+//! own.
+//!
 //! [`histogram`] keeps latencies and writes them as `.hgrm` files.
 //!
 //! `shm-types` stays `no_std`; everything that needs the operating system lives here.
@@ -18,5 +21,6 @@ mod ports;
 pub mod qos;
 pub mod rt_setup;
 pub mod signals;
+pub mod systemd;
 
 pub use ports::{Ipc, IpcError, Listener, Notifier, Publisher, Subscriber};

@@ -5,9 +5,18 @@ use std::path::PathBuf;
 use policy_host::cli::Flags;
 
 use crate::demo::{DemoPlan, Hardware};
+use crate::doctor::Host;
 
 /// Command-line help.
 pub const USAGE: &str = "usage: proprio demo [options]
+       proprio doctor [--root DIR] [--prefix NAME]
+
+doctor: checks this host for a deployment (real-time kernel, core isolation, rtprio and memlock
+limits, the proprio user, /dev/cpu_dma_latency, /dev/shm and iceoryx2's root, the installed
+binaries, units and configuration under DIR [/], stale iceoryx2 shared memory under NAME
+[proprio]) and says what is missing; exits 1 if anything is.
+
+demo:
 
 The main job: runs the whole system in simulation as separate processes over iceoryx2
 (proprio-sim in real time, proprio-rt-loop, proprio-estimator, proprio-policy-host), plays
@@ -30,13 +39,34 @@ options:
                        loopback UDP; fake-fri runs one episode [sim]
   --fri-port N         the bridge's UDP port with fake-fri [30200]";
 
+/// What `proprio` was asked to do.
+#[derive(Clone, Debug)]
+pub enum Command {
+    /// The main job.
+    Demo(DemoPlan),
+    /// Check the host.
+    Doctor(Host),
+}
+
 /// Parses `proprio`'s arguments (without the program name).
-pub fn parse(args: &[String]) -> Result<DemoPlan, String> {
+pub fn parse(args: &[String]) -> Result<Command, String> {
     match args.first().map(String::as_str) {
-        Some("demo") => {}
-        Some("--help" | "-h") | None => return Err(USAGE.to_string()),
-        Some(other) => return Err(format!("unknown command `{other}`\n\n{USAGE}")),
+        Some("demo") => parse_demo(args).map(Command::Demo),
+        Some("doctor") => parse_doctor(args).map(Command::Doctor),
+        Some("--help" | "-h") | None => Err(USAGE.to_string()),
+        Some(other) => Err(format!("unknown command `{other}`\n\n{USAGE}")),
     }
+}
+
+fn parse_doctor(args: &[String]) -> Result<Host, String> {
+    let flags = Flags::parse(&args[1..], &["--root", "--prefix"], USAGE)?;
+    Ok(Host {
+        root: flags.get("--root", PathBuf::from("/"))?,
+        prefix: flags.get("--prefix", shm_types::DEFAULT_PREFIX.to_string())?,
+    })
+}
+
+fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
     let flags = Flags::parse(
         &args[1..],
         &[

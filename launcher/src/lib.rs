@@ -3,9 +3,11 @@
 //!
 //! - [`children`]: starting and stopping the process binaries;
 //! - [`supervisor`]: starting episodes and judging their outcomes from the ground truth;
-//! - [`demo`]: the main job itself; [`cli`]: its command line.
+//! - [`demo`]: the main job itself; [`cli`]: its command line;
+//! - [`doctor`]: `proprio doctor`, what a host lacks for a deployment.
 
 pub mod children;
 pub mod cli;
 pub mod demo;
+pub mod doctor;
 pub mod supervisor;

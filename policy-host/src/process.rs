@@ -107,6 +107,7 @@ pub struct PolicyHost {
     used_seq: Option<u64>,
     next_due_ns: u64,
     health_seq: u64,
+    heartbeat: ipc::systemd::Heartbeat,
 }
 
 /// How often the loop looks for a re-initialised belief between decisions.
@@ -134,6 +135,7 @@ impl PolicyHost {
             used_seq: None,
             next_due_ns: 0,
             health_seq: 0,
+            heartbeat: ipc::systemd::Heartbeat::new(),
         }
     }
 
@@ -142,10 +144,16 @@ impl PolicyHost {
         &self.counters
     }
 
+    /// The heartbeat the loop bumps each cycle, for the systemd watchdog feeder.
+    pub fn heartbeat(&self) -> ipc::systemd::Heartbeat {
+        self.heartbeat.clone()
+    }
+
     /// Runs until SIGINT/SIGTERM or the configured number of choices.
     pub fn run(&mut self) {
         self.publish_health(ProcessState::Starting);
         while !self.finished() {
+            self.heartbeat.beat();
             self.poll();
             std::thread::sleep(POLL);
         }

@@ -76,6 +76,7 @@ fn run(cli: &Cli) -> Result<(), SetupError> {
         allow_non_rt: cli.allow_non_rt,
     })?;
     report(&format!("running, wake {:?}", config.wake));
+    let _watchdog = ipc::systemd::announce_ready("proprio-rt-loop", &process.heartbeat());
     process.run();
     process.write_histograms("exit");
     eprintln!("proprio-rt-loop: {}", process.summary());

@@ -60,6 +60,7 @@ pub struct RtProcess {
     dump_writer: Option<JoinHandle<()>>,
     stop_dump_writer: Arc<AtomicBool>,
     health_seq: u64,
+    heartbeat: ipc::systemd::Heartbeat,
     last_received_ns: Option<u64>,
 }
 
@@ -84,6 +85,7 @@ impl RtProcess {
             dump_writer,
             stop_dump_writer,
             health_seq: 0,
+            heartbeat: ipc::systemd::Heartbeat::new(),
             last_received_ns: None,
         }
     }
@@ -103,10 +105,16 @@ impl RtProcess {
         &self.counters
     }
 
+    /// The heartbeat the loop bumps each cycle, for the systemd watchdog feeder.
+    pub fn heartbeat(&self) -> ipc::systemd::Heartbeat {
+        self.heartbeat.clone()
+    }
+
     /// Runs until SIGINT/SIGTERM or the configured number of cycles.
     pub fn run(&mut self) {
         self.publish_health(ProcessState::Starting);
         while !self.finished() {
+            self.heartbeat.beat();
             self.step_once();
             if signals::take_dump_request() {
                 self.write_histograms("requested");

@@ -13,7 +13,11 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match Simulator::new(config).and_then(|mut sim| sim.run()) {
+    let run = |mut sim: Simulator| {
+        let _watchdog = ipc::systemd::announce_ready("proprio-sim", &sim.heartbeat());
+        sim.run()
+    };
+    match Simulator::new(config).and_then(run) {
         Ok(counters) => {
             eprintln!("proprio-sim: stopped: {counters:?}");
             ExitCode::SUCCESS

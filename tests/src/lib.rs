@@ -50,8 +50,14 @@ pub struct ChildGuard {
 impl ChildGuard {
     /// Starts `binary` with `args`, its stderr captured.
     pub fn spawn(binary: &Path, args: &[&str]) -> Self {
+        Self::spawn_in(binary, args, Path::new("."))
+    }
+
+    /// Starts `binary` with `args` in the working directory `dir`, its stderr captured.
+    pub fn spawn_in(binary: &Path, args: &[&str], dir: &Path) -> Self {
         let child = Command::new(binary)
             .args(args)
+            .current_dir(dir)
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()

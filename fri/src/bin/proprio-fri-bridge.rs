@@ -35,6 +35,7 @@ fn run(config: BridgeConfig) -> Result<ExitCode, String> {
         allow_non_rt: rt.allow_non_rt,
     })
     .map_err(|e| e.to_string())?;
+    let _watchdog = ipc::systemd::announce_ready("proprio-fri-bridge", &bridge.heartbeat());
     let summary = bridge.run();
     if let Err(e) = bridge.write_histogram(&histogram) {
         eprintln!(

@@ -112,6 +112,7 @@ pub struct Bridge {
     counters: BridgeCounters,
     fault_reported: bool,
     health_seq: u64,
+    heartbeat: ipc::systemd::Heartbeat,
 }
 
 /// Health is published every this many datagrams.
@@ -155,6 +156,7 @@ impl Bridge {
             counters: BridgeCounters::default(),
             fault_reported: false,
             health_seq: 0,
+            heartbeat: ipc::systemd::Heartbeat::new(),
             config,
             socket,
             ports,
@@ -168,9 +170,15 @@ impl Bridge {
         self.socket.local_addr().unwrap_or(self.config.bind)
     }
 
+    /// The heartbeat the loop bumps each cycle, for the systemd watchdog feeder.
+    pub fn heartbeat(&self) -> ipc::systemd::Heartbeat {
+        self.heartbeat.clone()
+    }
+
     /// Runs cycles until the configured number of datagrams or a termination signal.
     pub fn run(&mut self) -> BridgeSummary {
         while !self.finished() {
+            self.heartbeat.beat();
             self.cycle();
         }
         self.publish_health(ProcessState::Stopping);

@@ -2,12 +2,15 @@
 
 use std::process::ExitCode;
 
+use launcher::cli::Command;
 use launcher::demo::{self, DemoReport};
+use launcher::doctor::{self, Host};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let plan = match launcher::cli::parse(&args) {
-        Ok(plan) => plan,
+        Ok(Command::Demo(plan)) => plan,
+        Ok(Command::Doctor(host)) => return doctor(&host),
         Err(message) => {
             eprintln!("{message}");
             return ExitCode::from(2);
@@ -60,5 +63,17 @@ fn print_report(report: &DemoReport) {
                 println!("left behind: {name}");
             }
         }
+    }
+}
+
+fn doctor(host: &Host) -> ExitCode {
+    let (text, missing) = doctor::report(&doctor::examine(host));
+    print!("{text}");
+    if missing {
+        println!("proprio doctor: something is missing (see MISSING above)");
+        ExitCode::FAILURE
+    } else {
+        println!("proprio doctor: this host has what proprio needs");
+        ExitCode::SUCCESS
     }
 }

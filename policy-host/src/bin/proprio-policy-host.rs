@@ -29,6 +29,7 @@ fn run(cli: HostCli) -> Result<(), String> {
         output_dir: cli.output_dir.clone(),
     };
     let mut host = PolicyHost::new(policy, layout, ports, params);
+    let _watchdog = ipc::systemd::announce_ready("proprio-policy-host", &host.heartbeat());
     host.run();
     eprintln!("proprio-policy-host: {}", host.finish());
     Ok(())

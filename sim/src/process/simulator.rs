@@ -89,6 +89,7 @@ pub struct Simulator {
     last_applied: Option<(Setpoint, ImpedanceTerms)>,
     counters: SimCounters,
     health_seq: u64,
+    heartbeat: ipc::systemd::Heartbeat,
 }
 
 /// Health is published every this many steps (10 Hz at 5 ms).
@@ -123,6 +124,7 @@ impl Simulator {
             last_applied: None,
             counters: SimCounters::default(),
             health_seq: 0,
+            heartbeat: ipc::systemd::Heartbeat::new(),
             config,
             task,
             world,
@@ -132,12 +134,18 @@ impl Simulator {
         Ok(simulator)
     }
 
+    /// The heartbeat the loop bumps each cycle, for the systemd watchdog feeder.
+    pub fn heartbeat(&self) -> ipc::systemd::Heartbeat {
+        self.heartbeat.clone()
+    }
+
     /// Runs until the configured number of steps or a termination signal.
     pub fn run(&mut self) -> Result<SimCounters, SimError> {
         let period_ns = (self.world.dt_s() * NS_PER_S as f64).round() as u64;
         let mut deadline_ns = monotonic_ns();
         self.publish_state()?;
         while !self.finished() {
+            self.heartbeat.beat();
             deadline_ns += period_ns;
             match self.config.pacing {
                 Pacing::RealTime => self.await_deadline(&mut deadline_ns, period_ns),
