@@ -2,7 +2,8 @@
 //!
 //! Every field the bridge uses is checked for its wire type and range; a missing required field,
 //! an undefined enum code, a truncated field or a wrong identifier rejects the whole message.
-//! Fields the bridge does not use are skipped (their framing is still checked). A field that
+//! Fields the bridge does not use are not decoded, but checked against the schema
+//! ([`crate::shape`]). A field that
 //! occurs twice merges as protobuf says: the last scalar wins, repeated values append.
 
 use crate::messages::{
@@ -10,6 +11,7 @@ use crate::messages::{
     MONITOR_MESSAGE_ID, Monitor, MonitorData, OperationMode, OverlayType, Quality, RobotInfo,
     SafetyState, SessionState, TimeStamp,
 };
+use crate::shape::{self, Kind};
 use crate::wire::{DecodeError, Reader, WireType, expect_wire};
 
 /// Decodes a monitoring message payload (already unframed).
@@ -41,6 +43,8 @@ pub fn decode_monitor(payload: &[u8]) -> Result<Monitor, DecodeError> {
                 &mut nested(&mut reader, wire, at)?,
                 monitor.ipo_data.get_or_insert_with(IpoData::default),
             )?,
+            6 => shape::check(&mut reader, wire, Kind::Message(shape::TRANSFORMATION), at)?,
+            15 => shape::check(&mut reader, wire, Kind::Message(shape::END_OF), at)?,
             _ => reader.skip(wire)?,
         }
     }
@@ -253,6 +257,10 @@ fn merge_monitor_data(reader: &mut Reader<'_>, data: &mut MonitorData) -> Result
                 "monitorData.externalTorque",
             )?,
             15 => data.timestamp = Some(decode_timestamp(&mut nested(reader, wire, at)?)?),
+            6 => shape::check(reader, wire, Kind::Message(shape::CARTESIAN_VECTOR), at)?,
+            8 => shape::check(reader, wire, Kind::Message(shape::IO_VALUE), at)?,
+            9 => shape::check(reader, wire, Kind::Message(shape::TRANSFORMATION), at)?,
+            10 => shape::check(reader, wire, Kind::Message(shape::REDUNDANCY), at)?,
             _ => reader.skip(wire)?,
         }
     }
@@ -274,6 +282,8 @@ fn merge_ipo(reader: &mut Reader<'_>, ipo: &mut IpoData) -> Result<(), DecodeErr
             }
             11 => ipo.overlay_type = Some(OverlayType::from_code(varint(reader, wire, at)?)?),
             12 => ipo.tracking_performance = Some(double(reader, wire, at)?),
+            2 => shape::check(reader, wire, Kind::Message(shape::TRANSFORMATION), at)?,
+            3 => shape::check(reader, wire, Kind::Message(shape::REDUNDANCY), at)?,
             _ => reader.skip(wire)?,
         }
     }

@@ -20,4 +20,5 @@ pub mod limits;
 pub mod messages;
 pub mod schema;
 pub mod session;
+pub mod shape;
 pub mod wire;

@@ -229,3 +229,21 @@ fn every_truncation_of_the_monitoring_vector_is_rejected() {
         );
     }
 }
+
+#[test]
+fn field_numbers_outside_protobufs_range_are_rejected() {
+    // Key 33669791165 (field 4208723895, beyond 2^29 - 1), as the mutation fuzzer found: prost
+    // refuses it, and so must we.
+    let mut bytes = vec![0xbd, 0xfb, 0x80, 0xb7, 0x7d];
+    bytes.push(0x00);
+    assert!(matches!(
+        decode_monitor(&bytes),
+        Err(DecodeError::BadFieldNumber { offset: 0 })
+    ));
+    assert!(schema::FriMonitoringMessage::decode(&bytes[..]).is_err());
+    // Field 0 likewise.
+    assert!(matches!(
+        decode_monitor(&[0x00, 0x00]),
+        Err(DecodeError::BadFieldNumber { offset: 0 })
+    ));
+}

@@ -28,10 +28,16 @@ pub enum DecodeError {
         /// The wire type found.
         wire_type: u8,
     },
-    /// Field number 0, which protobuf forbids.
-    #[error("field number 0 at byte {offset}")]
+    /// Field number 0 or above 2^29 − 1, which protobuf forbids.
+    #[error("invalid field number at byte {offset}")]
     BadFieldNumber {
         /// Byte offset of the tag.
+        offset: usize,
+    },
+    /// A string field that is not UTF-8.
+    #[error("a string field at byte {offset} is not UTF-8")]
+    BadText {
+        /// Byte offset of the string.
         offset: usize,
     },
     /// `messageIdentifier` is not the one this direction expects.
@@ -68,6 +74,9 @@ pub enum DecodeError {
     #[error(transparent)]
     Framing(#[from] framing::FramingError),
 }
+
+/// The largest field number protobuf allows.
+pub const MAX_FIELD_NUMBER: u32 = (1 << 29) - 1;
 
 /// Protobuf wire types.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -163,11 +172,19 @@ impl<'a> Reader<'a> {
                 });
             }
         };
-        let field = u32::try_from(key >> 3).map_err(|_| DecodeError::BadVarint { offset })?;
-        if field == 0 {
+        // A key is a u32 and field numbers run from 1 to 2^29 − 1.
+        let field = u32::try_from(key)
+            .map(|key| key >> 3)
+            .map_err(|_| DecodeError::BadFieldNumber { offset })?;
+        if field == 0 || field > MAX_FIELD_NUMBER {
             return Err(DecodeError::BadFieldNumber { offset });
         }
         Ok(Some((field, wire_type)))
+    }
+
+    /// The bytes not read yet.
+    pub fn rest(&self) -> &'a [u8] {
+        &self.buf[self.pos.min(self.buf.len())..]
     }
 
     /// Reads a little-endian double.
