@@ -5,6 +5,8 @@
 //! first creates a service the others can open. [`clock`] reads the monotonic clock and sleeps to
 //! absolute deadlines; [`signals`] turns SIGINT and SIGTERM into a flag the loops poll.
 //!
+//! [`poll`] waits on a socket or a listener with a high-resolution timeout and no allocation.
+//!
 //! [`rt_setup`] locks memory, pins the core and sets SCHED_FIFO for the real-time processes.
 //!
 //! [`systemd`] tells systemd when a process is ready and feeds its watchdog from a thread of its
@@ -17,6 +19,7 @@
 pub mod clock;
 pub mod histogram;
 pub mod inventory;
+pub mod poll;
 mod ports;
 pub mod qos;
 pub mod rt_setup;

@@ -4,12 +4,21 @@ use std::path::PathBuf;
 
 use policy_host::cli::Flags;
 
+use crate::bench::{BenchPlan, num_cores};
 use crate::demo::{DemoPlan, Hardware};
 use crate::doctor::Host;
 
 /// Command-line help.
 pub const USAGE: &str = "usage: proprio demo [options]
        proprio doctor [--root DIR] [--prefix NAME]
+       proprio bench [--duration S] [--load N] [--rt-core N] [--output-dir DIR]
+
+bench: the latency benchmark suite. Runs the stack over FRI (fake KUKA controller, bridge,
+rt-loop, estimator, policy host) for S seconds [45] with rt-loop and the bridge pinned to core N
+[the last] at SCHED_FIFO 80, N busy threads on the other cores [one per other core], and an
+iceoryx2 probe pair; then cyclictest (Debian's rt-tests) on the same core at the same period
+for as long. Writes .hgrm histograms, PNG percentile plots and report.md to DIR
+[target/proprio-bench]. Options --particles [150] and --fri-port [30200] as for demo.
 
 doctor: checks this host for a deployment (real-time kernel, core isolation, rtprio and memlock
 limits, the proprio user, /dev/cpu_dma_latency, /dev/shm and iceoryx2's root, the installed
@@ -46,6 +55,19 @@ pub enum Command {
     Demo(DemoPlan),
     /// Check the host.
     Doctor(Host),
+    /// The latency benchmark suite.
+    Bench(BenchPlan),
+    /// One side of the benchmark's iceoryx2 probe (started by `proprio bench`).
+    IpcProbe {
+        /// Service prefix.
+        prefix: String,
+        /// How long to publish (s).
+        seconds: f64,
+        /// Core to pin to.
+        core: usize,
+        /// SCHED_FIFO priority.
+        priority: i32,
+    },
 }
 
 /// Parses `proprio`'s arguments (without the program name).
@@ -53,9 +75,58 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
     match args.first().map(String::as_str) {
         Some("demo") => parse_demo(args).map(Command::Demo),
         Some("doctor") => parse_doctor(args).map(Command::Doctor),
+        Some("bench") => parse_bench(args).map(Command::Bench),
+        Some("ipc-probe") => parse_probe(args),
         Some("--help" | "-h") | None => Err(USAGE.to_string()),
         Some(other) => Err(format!("unknown command `{other}`\n\n{USAGE}")),
     }
+}
+
+fn parse_bench(args: &[String]) -> Result<BenchPlan, String> {
+    let flags = Flags::parse(
+        &args[1..],
+        &[
+            "--duration",
+            "--load",
+            "--rt-core",
+            "--output-dir",
+            "--particles",
+            "--fri-port",
+        ],
+        USAGE,
+    )?;
+    let cores = num_cores();
+    let plan = BenchPlan {
+        duration_s: flags.get("--duration", 45)?,
+        load_threads: flags.get("--load", cores.saturating_sub(1))?,
+        rt_core: flags.get("--rt-core", cores - 1)?,
+        task: PathBuf::from("assets/tasks/peg-in-hole.toml"),
+        policy: PathBuf::from("policy-host/models/peg-in-hole.onnx"),
+        particles: flags.get("--particles", 150)?,
+        fri_port: flags.get("--fri-port", 30200)?,
+        output_dir: flags.get("--output-dir", PathBuf::from("target/proprio-bench"))?,
+        prefix: format!("bench{}", std::process::id()),
+    };
+    if plan.duration_s == 0 || plan.rt_core >= cores {
+        return Err(format!(
+            "--duration must be at least 1 s and --rt-core one of the {cores} cores"
+        ));
+    }
+    Ok(plan)
+}
+
+fn parse_probe(args: &[String]) -> Result<Command, String> {
+    let flags = Flags::parse(
+        &args[1..],
+        &["--prefix", "--seconds", "--core", "--priority"],
+        USAGE,
+    )?;
+    Ok(Command::IpcProbe {
+        prefix: flags.get("--prefix", "probe".to_string())?,
+        seconds: flags.get("--seconds", 10.0)?,
+        core: flags.get("--core", 0)?,
+        priority: flags.get("--priority", 70)?,
+    })
 }
 
 fn parse_doctor(args: &[String]) -> Result<Host, String> {
@@ -105,6 +176,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
                 ));
             }
         },
+        rt_placement: None,
     };
     if matches!(plan.hardware, Hardware::FakeFri { .. }) && plan.episodes != 1 {
         return Err(

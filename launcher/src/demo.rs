@@ -30,6 +30,15 @@ pub enum Hardware {
     },
 }
 
+/// Where the real-time processes go (the benchmark pins them; the demo does not).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RtPlacement {
+    /// The core of rt-loop and the FRI bridge.
+    pub core: usize,
+    /// Their SCHED_FIFO priority.
+    pub fifo_priority: i32,
+}
+
 /// Settings of the main job.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DemoPlan {
@@ -51,6 +60,8 @@ pub struct DemoPlan {
     pub prefix: String,
     /// The hardware role.
     pub hardware: Hardware,
+    /// Pinning and priority of rt-loop and the bridge; `None` leaves them to the defaults.
+    pub rt_placement: Option<RtPlacement>,
 }
 
 /// What the main job found.
@@ -115,7 +126,7 @@ pub fn run(plan: &DemoPlan) -> Result<DemoReport, String> {
 
 /// Starts the processes, the hardware role first (with FRI: the bridge; the fake controller
 /// comes once the others are up, see [`start_fake_kuka`]).
-fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, ChildError> {
+pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, ChildError> {
     let dir = binary_dir();
     let task = plan.task.to_string_lossy().to_string();
     let out = plan.output_dir.to_string_lossy().to_string();
@@ -133,18 +144,25 @@ fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, ChildError> {
                 .to_string(),
         ),
     };
+    let (rt_loop_placement, bridge_placement) = placement_args(plan)?;
     let hardware: (&str, Vec<&str>) = match plan.hardware {
         Hardware::Sim => ("proprio-sim", vec!["--pacing", "realtime"]),
         Hardware::FakeFri { .. } => (
             "proprio-fri-bridge",
-            vec!["--bind", &bind, "--allow-non-rt", "--histogram", &histogram],
+            ["--bind", &bind, "--allow-non-rt", "--histogram", &histogram]
+                .into_iter()
+                .chain(bridge_placement.iter().map(String::as_str))
+                .collect(),
         ),
     };
     let list: [(&str, Vec<&str>); 4] = [
         hardware,
         (
             "proprio-rt-loop",
-            vec!["--allow-non-rt", "--output-dir", &out],
+            ["--allow-non-rt", "--output-dir", &out]
+                .into_iter()
+                .chain(rt_loop_placement.iter().map(String::as_str))
+                .collect(),
         ),
         (
             "proprio-estimator",
@@ -163,10 +181,56 @@ fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, ChildError> {
     Ok(started)
 }
 
+/// The bridge runs this far above rt-loop on their shared core: rt-loop polls (spins) for the
+/// state just before it is due, and a bridge at the same priority could not preempt it to
+/// publish that state.
+pub const BRIDGE_ABOVE_RT_LOOP: i32 = 5;
+
+/// rt-loop's and the bridge's extra arguments for [`DemoPlan::rt_placement`]. rt-loop takes its
+/// core and priority from a configuration file, written beside the logs.
+fn placement_args(plan: &DemoPlan) -> Result<(Vec<String>, Vec<String>), ChildError> {
+    let Some(p) = plan.rt_placement else {
+        return Ok((Vec::new(), Vec::new()));
+    };
+    let config = plan.output_dir.join("rt-loop-placement.toml");
+    let text = format!(
+        "# Written by proprio for this run.\n[rt_loop]\ncpu_core = {}\nfifo_priority = {}\nlock_memory = true\n",
+        p.core, p.fifo_priority
+    );
+    std::fs::write(&config, text).map_err(|source| ChildError::Spawn {
+        name: format!("proprio-rt-loop (writing {})", config.display()),
+        source,
+    })?;
+    let rt_loop = vec!["--config".to_string(), config.to_string_lossy().to_string()];
+    let bridge = vec![
+        "--cpu-core".to_string(),
+        p.core.to_string(),
+        "--fifo-priority".to_string(),
+        (p.fifo_priority + BRIDGE_ABOVE_RT_LOOP).to_string(),
+    ];
+    Ok((rt_loop, bridge))
+}
+
 /// The fake KUKA controller: commanding until stopped, ground truth for the supervisor.
-fn start_fake_kuka(plan: &DemoPlan, port: u16, logs: &Path) -> Result<Process, ChildError> {
+pub(crate) fn start_fake_kuka(
+    plan: &DemoPlan,
+    port: u16,
+    logs: &Path,
+) -> Result<Process, ChildError> {
     let client = format!("127.0.0.1:{port}");
     let seed = plan.first_seed.to_string();
+    // With placed real-time processes, the fake robot's clock runs at real-time priority on
+    // another core, as a robot controller's would, so that a load does not disturb it.
+    let placement: Vec<String> = plan.rt_placement.map_or_else(Vec::new, |p| {
+        let other = if p.core == 0 { 1 } else { 0 };
+        [
+            "--cpu-core".to_string(),
+            other.to_string(),
+            "--fifo-priority".to_string(),
+            (p.fifo_priority - 10).to_string(),
+        ]
+        .to_vec()
+    });
     let list = [
         "--task",
         &plan.task.to_string_lossy(),
@@ -180,10 +244,11 @@ fn start_fake_kuka(plan: &DemoPlan, port: u16, logs: &Path) -> Result<Process, C
         &plan.prefix,
     ]
     .map(|s| s.to_string());
-    Process::start(&binary_dir(), "proprio-fake-kuka", &list, logs)
+    let all: Vec<String> = list.into_iter().chain(placement).collect();
+    Process::start(&binary_dir(), "proprio-fake-kuka", &all, logs)
 }
 
-fn alive(processes: &mut [Process]) -> Result<(), String> {
+pub(crate) fn alive(processes: &mut [Process]) -> Result<(), String> {
     if ipc::signals::termination_requested() {
         return Err("interrupted".into());
     }
@@ -230,13 +295,13 @@ pub fn episode_line(number: usize, e: &EpisodeReport) -> String {
 
 /// The summary lines the processes print when they stop.
 #[derive(Default)]
-struct Summaries {
-    rt_loop: Vec<String>,
-    bridge: Vec<String>,
+pub(crate) struct Summaries {
+    pub(crate) rt_loop: Vec<String>,
+    pub(crate) bridge: Vec<String>,
 }
 
 /// Stops the processes in reverse order; returns their summaries and who exited uncleanly.
-fn stop_all(processes: &mut [Process]) -> (Summaries, Vec<String>) {
+pub(crate) fn stop_all(processes: &mut [Process]) -> (Summaries, Vec<String>) {
     let mut summaries = Summaries::default();
     let mut unclean = Vec::new();
     for process in processes.iter_mut().rev() {

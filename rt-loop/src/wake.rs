@@ -102,7 +102,12 @@ impl Waker {
         if let Some(arrival) = self.take_newest(ports) {
             return Some(self.arrived(ports, arrival));
         }
-        let _ = ports.state_ready.timed_wait_all(|_| {}, EVENT_TIMEOUT);
+        // ppoll on the listener's descriptor: iceoryx2's `timed_wait_all` allocates whenever it
+        // really blocks (measured in the FRI bridge's allocation test). The notification is
+        // consumed at once, so that one without a state cannot make the next wait return early.
+        if ipc::poll::wait_notified(&ports.state_ready, EVENT_TIMEOUT.as_nanos() as u64) {
+            let _ = ports.state_ready.try_wait_all(|_| {});
+        }
         let arrival = self.take_newest(ports)?;
         self.counters.by_event += 1;
         Some(self.arrived(ports, arrival))

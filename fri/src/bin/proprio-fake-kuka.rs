@@ -17,7 +17,20 @@ fn main() -> ExitCode {
         eprintln!("proprio-fake-kuka: signal handler: {e}");
         return ExitCode::FAILURE;
     }
-    match FakeController::new(config).and_then(|mut fake| fake.run()) {
+    let rt = ipc::rt_setup::RtRequest {
+        process: "proprio-fake-kuka",
+        lock_memory: false,
+        cpu_core: config.cpu_core,
+        fifo_priority: config.fifo_priority,
+        allow_non_rt: true,
+    };
+    let run = |mut fake: FakeController| {
+        if rt.cpu_core.is_some() || rt.fifo_priority.is_some() {
+            let _ = ipc::rt_setup::apply(&rt);
+        }
+        fake.run()
+    };
+    match FakeController::new(config).and_then(run) {
         Ok(report) => {
             eprintln!("proprio-fake-kuka: session ended: {report:?}");
             ExitCode::SUCCESS

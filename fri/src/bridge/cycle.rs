@@ -5,7 +5,7 @@
 use std::io::ErrorKind;
 use std::net::SocketAddr;
 
-use ipc::clock::{monotonic_ns, sleep_until_ns};
+use ipc::clock::monotonic_ns;
 use shm_types::{JointCommand, JointState, JointStateFlags};
 
 use super::Bridge;
@@ -31,9 +31,6 @@ pub enum CycleEvent {
     /// The socket failed.
     SocketError,
 }
-
-/// Poll interval while waiting for rt-loop's command (ns).
-const COMMAND_POLL_NS: u64 = 20_000;
 
 /// Longest wait for rt-loop's command when the send period is unknown or long (ns).
 const MAX_REPLY_BUDGET_NS: u64 = 2_000_000;
@@ -207,21 +204,22 @@ impl Bridge {
     /// Waits until rt-loop's command answering the newest state arrives, or the budget ends.
     /// Commands answering older states are dropped: a stale target never reaches the robot.
     ///
-    /// It polls with short absolute sleeps (`clock_nanosleep`, a high-resolution timer), so the
-    /// wait ends within 20 µs of the budget whatever the resolution of the event listener's
-    /// timed wait.
+    /// It blocks on rt-loop's notification (with `ppoll`: iceoryx2's timed wait allocates)
+    /// rather than polling: on a shared core, a bridge waking every few microseconds above
+    /// rt-loop's priority would stretch rt-loop's cycle.
     fn await_command(&mut self, received_ns: u64) -> Option<JointCommand> {
         let deadline_ns = received_ns + self.reply_budget_ns();
         loop {
             if let Some(command) = self.drain_commands() {
-                let _ = self.ports.command_ready.try_wait_all(|_| {});
                 return Some(command);
             }
             let now_ns = monotonic_ns();
             if now_ns >= deadline_ns {
                 return None;
             }
-            sleep_until_ns((now_ns + COMMAND_POLL_NS).min(deadline_ns));
+            if ipc::poll::wait_notified(&self.ports.command_ready, deadline_ns - now_ns) {
+                let _ = self.ports.command_ready.try_wait_all(|_| {});
+            }
         }
     }
 

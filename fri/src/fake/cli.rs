@@ -34,7 +34,9 @@ options:
   --corrupt-every N            flip a byte in every N-th message
   --truncate-every N           cut every N-th message short
   --quality-drop AT:LEN:Q      report quality Q (poor|fair) for LEN messages from AT
-  --safety-stop-at AT          a safety stop at message AT";
+  --safety-stop-at AT          a safety stop at message AT
+  --cpu-core N                 pin to core N
+  --fifo-priority N            SCHED_FIFO priority N (warns and runs on where refused)";
 
 /// Parses the command line (without the program name).
 pub fn parse_args(args: &[String]) -> Result<FakeConfig, String> {
@@ -83,6 +85,8 @@ fn set(config: &mut FakeConfig, flag: &str, value: &str) -> Result<(), String> {
         "--truncate-every" => f.truncate_every = Some(parse(flag, value)?),
         "--quality-drop" => f.quality_drop = Some(quality_drop(value)?),
         "--safety-stop-at" => f.safety_stop_at = Some(parse(flag, value)?),
+        "--cpu-core" => config.cpu_core = Some(parse(flag, value)?),
+        "--fifo-priority" => config.fifo_priority = Some(parse(flag, value)?),
         _ => return Err(format!("unknown option {flag}\n\n{USAGE}")),
     }
     Ok(())

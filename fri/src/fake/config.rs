@@ -106,9 +106,13 @@ pub struct FakeConfig {
     pub seed: u64,
     /// Encoder noise (deg); `None` takes the task's.
     pub encoder_sigma_deg: Option<f64>,
-    /// Publish ground truth and take reset requests under this iceoryx2 prefix (for running the
-    /// whole system against FRI).
+    /// Publish ground truth under this iceoryx2 prefix (for running the whole system against
+    /// FRI).
     pub ground_truth_prefix: Option<String>,
+    /// Pin to this core (the robot controller's clock should not be delayed by a load).
+    pub cpu_core: Option<usize>,
+    /// SCHED_FIFO priority, where the host allows.
+    pub fifo_priority: Option<i32>,
 }
 
 impl FakeConfig {
@@ -128,6 +132,8 @@ impl FakeConfig {
             seed: 1,
             encoder_sigma_deg: None,
             ground_truth_prefix: None,
+            cpu_core: None,
+            fifo_priority: None,
         }
     }
 

@@ -339,7 +339,7 @@ impl FakeController {
                 return Ok(());
             }
             let wait_ns = (deadline_ns - now_ns).min(self.outbox.next_due_in_ns(now_ns));
-            if !wait_readable(&self.socket, wait_ns)? {
+            if !ipc::poll::wait_readable(self.socket.as_raw_fd(), wait_ns)? {
                 continue;
             }
             match self.socket.recv_from(&mut buf) {
@@ -450,31 +450,4 @@ fn all_finite(data: &schema::MessageCommandData) -> bool {
         .as_ref()
         .is_none_or(|w| w.element.iter().all(|v| v.is_finite()));
     joints(&data.joint_position) && joints(&data.joint_torque) && wrench
-}
-
-/// Waits up to `timeout_ns` for `socket` to become readable.
-fn wait_readable(socket: &UdpSocket, timeout_ns: u64) -> std::io::Result<bool> {
-    let mut fd = libc::pollfd {
-        fd: socket.as_raw_fd(),
-        events: libc::POLLIN,
-        revents: 0,
-    };
-    let timeout = libc::timespec {
-        tv_sec: (timeout_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (timeout_ns % 1_000_000_000) as libc::c_long,
-    };
-    // SAFETY: one valid pollfd, a valid timespec, and no signal mask.
-    let rc = unsafe { libc::ppoll(&mut fd, 1, &timeout, std::ptr::null()) };
-    match rc {
-        -1 => {
-            let error = std::io::Error::last_os_error();
-            if error.kind() == std::io::ErrorKind::Interrupted {
-                Ok(false)
-            } else {
-                Err(error)
-            }
-        }
-        0 => Ok(false),
-        _ => Ok(true),
-    }
 }

@@ -8,18 +8,25 @@ use launcher::doctor::{self, Host};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Err(e) = ipc::signals::install_termination_handler() {
+        eprintln!("proprio: signal handler: {e}");
+        return ExitCode::FAILURE;
+    }
     let plan = match launcher::cli::parse(&args) {
         Ok(Command::Demo(plan)) => plan,
         Ok(Command::Doctor(host)) => return doctor(&host),
+        Ok(Command::Bench(plan)) => return bench(&plan),
+        Ok(Command::IpcProbe {
+            prefix,
+            seconds,
+            core,
+            priority,
+        }) => return probe(&prefix, seconds, core, priority),
         Err(message) => {
             eprintln!("{message}");
             return ExitCode::from(2);
         }
     };
-    if let Err(e) = ipc::signals::install_termination_handler() {
-        eprintln!("proprio: signal handler: {e}");
-        return ExitCode::FAILURE;
-    }
     match demo::run(&plan) {
         Ok(report) => {
             print_report(&report);
@@ -75,5 +82,38 @@ fn doctor(host: &Host) -> ExitCode {
     } else {
         println!("proprio doctor: this host has what proprio needs");
         ExitCode::SUCCESS
+    }
+}
+
+fn bench(plan: &launcher::bench::BenchPlan) -> ExitCode {
+    match launcher::bench::run(plan) {
+        Ok(report) => {
+            match std::fs::read_to_string(&report) {
+                Ok(text) => print!("{text}"),
+                Err(e) => eprintln!("proprio bench: {}: {e}", report.display()),
+            }
+            println!(
+                "\nreport, histograms and plots in {}",
+                plan.output_dir.display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(message) => {
+            eprintln!("proprio bench: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn probe(prefix: &str, seconds: f64, core: usize, priority: i32) -> ExitCode {
+    match launcher::bench::probe::publish(prefix, seconds, core, priority) {
+        Ok(sent) => {
+            eprintln!("proprio ipc-probe: sent {sent} states");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("proprio ipc-probe: {e}");
+            ExitCode::FAILURE
+        }
     }
 }
