@@ -8,8 +8,8 @@
 # --no-user      do not create the `proprio` system user
 #
 # Layout: /opt/proprio/bin (binaries), /opt/proprio/share (task files, URDF, models, README),
-# /etc/proprio/proprio.toml and /etc/proprio/environment (configuration; never overwritten once
-# there, so edits survive a reinstall), /etc/systemd/system (units). Idempotent: running it twice
+# /etc/proprio/proprio.toml (the configuration; never overwritten once there, so edits survive a
+# reinstall), /etc/systemd/system (units). Idempotent: running it twice
 # changes nothing the second time. Run `systemctl daemon-reload` afterwards on a live system.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -63,7 +63,6 @@ done
 for f in policy-host/models/*; do put "$f" "$opt/share/$f"; done
 put README.md "$opt/share/README.md"
 put_once deploy/proprio.example.toml "$etc/proprio.toml"
-put_once deploy/systemd/environment "$etc/environment"
 for f in deploy/systemd/*.service deploy/systemd/*.target; do put "$f" "$units/$(basename "$f")"; done
 
 if [ "$make_user" = yes ] && ! id proprio >/dev/null 2>&1; then

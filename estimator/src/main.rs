@@ -9,7 +9,9 @@ use estimator::process::{EstimatorPorts, EstimatorProcess, LoopParams};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let cli = match Cli::parse(&args) {
+    // `[system]` gives the task and prefix; `--config` stays for the `[estimator]` table.
+    let args = ipc::options::expand(&args, &["system"], true);
+    let cli = match args.and_then(|args| Cli::parse(&args)) {
         Ok(cli) => cli,
         Err(message) => {
             eprintln!("{message}");

@@ -5,6 +5,8 @@
 //! first creates a service the others can open. [`clock`] reads the monotonic clock and sleeps to
 //! absolute deadlines; [`signals`] turns SIGINT and SIGTERM into a flag the loops poll.
 //!
+//! [`options`] turns the one configuration file into each process's options.
+//!
 //! [`poll`] waits on a socket or a listener with a high-resolution timeout and no allocation.
 //!
 //! [`rt_setup`] locks memory, pins the core and sets SCHED_FIFO for the real-time processes.
@@ -19,6 +21,7 @@
 pub mod clock;
 pub mod histogram;
 pub mod inventory;
+pub mod options;
 pub mod poll;
 mod ports;
 pub mod qos;

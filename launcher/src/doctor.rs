@@ -244,13 +244,7 @@ fn configuration(host: &Host) -> Check {
             format!("{} missing: deploy/install.sh", file.display()),
         );
     }
-    let rt = rt_loop::config::RtConfig::load(&file)
-        .map(drop)
-        .map_err(|e| e.to_string());
-    let estimator = estimator::config::EstimatorConfig::load(&file)
-        .map(drop)
-        .map_err(|e| e.to_string());
-    match rt.and(estimator) {
+    match validate_configuration(&file) {
         Ok(()) => check(
             "configuration",
             Status::Ok,
@@ -258,6 +252,24 @@ fn configuration(host: &Host) -> Check {
         ),
         Err(e) => check("configuration", Status::Missing, e),
     }
+}
+
+/// Every process's reading of the file: rt-loop's and the estimator's tables, and the options
+/// the other processes' tables give, through their own parsers.
+fn validate_configuration(file: &Path) -> Result<(), String> {
+    rt_loop::config::RtConfig::load(file).map_err(|e| e.to_string())?;
+    estimator::config::EstimatorConfig::load(file).map_err(|e| e.to_string())?;
+    let config = ["--config".to_string(), file.to_string_lossy().to_string()];
+    let options = |table: &str| ipc::options::expand(&config, &["system", table], false);
+    let first_line = |table: &'static str| {
+        move |e: String| format!("[{table}]: {}", e.lines().next().unwrap_or_default())
+    };
+    sim::process::SimConfig::from_args(&options("sim")?).map_err(first_line("sim"))?;
+    fri::bridge::BridgeConfig::from_args(&options("fri_bridge")?)
+        .map_err(first_line("fri_bridge"))?;
+    policy_host::cli::host::HostCli::parse(&options("policy_host")?)
+        .map_err(first_line("policy_host"))?;
+    Ok(())
 }
 
 fn stale_shared_memory(prefix: &str) -> Check {

@@ -6,7 +6,8 @@ use sim::process::{SimConfig, Simulator};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let config = match SimConfig::from_args(&args) {
+    let args = ipc::options::expand(&args, &["system", "sim"], false);
+    let config = match args.and_then(|args| SimConfig::from_args(&args)) {
         Ok(config) => config,
         Err(message) => {
             eprintln!("{message}");

@@ -102,7 +102,6 @@ fn install_is_idempotent_and_keeps_an_edited_configuration() {
         "opt/proprio/share/assets/robots/iiwa7_r800.urdf",
         "opt/proprio/share/policy-host/models/peg-in-hole.onnx",
         "etc/proprio/proprio.toml",
-        "etc/proprio/environment",
         "etc/systemd/system/proprio-sim.target",
     ] {
         assert!(root.join(path).exists(), "{path} not installed");

@@ -1,12 +1,11 @@
 //! The simulated stack as installed: `deploy/install.sh` into a scratch root, then the processes
-//! of `proprio-sim.target` started with the command lines of their units (environment file and
-//! paths resolved under the root, as systemd would). The estimator is killed mid-run and started
+//! of `proprio-sim.target` started with the command lines of their units and the installed
+//! configuration (its paths moved under the root, its prefix made this test's own). The estimator is killed mid-run and started
 //! again: rt-loop holds (stale-belief fallbacks counted), then resumes with fresh beliefs.
 //!
 //! The one difference from the units: `--allow-non-rt` for rt-loop, because outside systemd no
 //! `LimitRTPRIO=` or `LimitMEMLOCK=` applies and the test host may refuse SCHED_FIFO.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -31,51 +30,43 @@ fn install(root: &Path) {
     assert!(ok, "install.sh failed");
 }
 
-/// The unit's ExecStart, as systemd would run it under `root`.
-fn command_line(root: &Path, unit: &str, env: &HashMap<String, String>) -> Vec<String> {
+/// The unit's ExecStart, with its paths under `root`.
+fn command_line(root: &Path, unit: &str) -> Vec<String> {
     let text = std::fs::read_to_string(root.join("etc/systemd/system").join(unit)).unwrap();
     let line = text
         .lines()
         .find_map(|l| l.strip_prefix("ExecStart="))
         .unwrap_or_else(|| panic!("{unit} has no ExecStart"));
     line.split_whitespace()
-        .map(|word| {
-            let word = env.iter().fold(word.to_string(), |w, (k, v)| {
-                w.replace(&format!("${{{k}}}"), v)
-            });
-            rooted(root, &word)
-        })
+        .map(|word| rooted(root, word))
         .collect()
 }
 
 /// Absolute install paths moved under the scratch root.
-fn rooted(root: &Path, word: &str) -> String {
+fn rooted(root: &Path, text: &str) -> String {
     ["/opt/proprio", "/etc/proprio", "/var/lib/proprio"]
         .iter()
-        .find(|p| word.starts_with(*p))
-        .map_or(word.to_string(), |_| {
-            root.join(word.trim_start_matches('/'))
-                .to_string_lossy()
-                .to_string()
+        .fold(text.to_string(), |t, p| {
+            t.replace(p, &root.join(p.trim_start_matches('/')).to_string_lossy())
         })
 }
 
-fn environment(root: &Path, prefix: &str) -> HashMap<String, String> {
-    let text = std::fs::read_to_string(root.join("etc/proprio/environment")).unwrap();
-    let mut env: HashMap<String, String> = text
-        .lines()
-        .filter(|l| !l.starts_with('#') && l.contains('='))
-        .map(|l| {
-            let (k, v) = l.split_once('=').unwrap();
-            (k.to_string(), v.to_string())
-        })
-        .collect();
-    env.insert("PROPRIO_PREFIX".to_string(), prefix.to_string());
-    env
+/// The installed configuration as an operator would adapt it to this host: its paths under the
+/// root, the service prefix this test's own.
+fn adapt_configuration(root: &Path, prefix: &str) {
+    let file = root.join("etc/proprio/proprio.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let text =
+        rooted(root, &text).replace("prefix = \"proprio\"", &format!("prefix = \"{prefix}\""));
+    assert!(
+        text.contains(prefix),
+        "the installed configuration names a prefix"
+    );
+    std::fs::write(&file, text).unwrap();
 }
 
-fn start(root: &Path, unit: &str, env: &HashMap<String, String>, extra: &[&str]) -> ChildGuard {
-    let line = command_line(root, unit, env);
+fn start(root: &Path, unit: &str, extra: &[&str]) -> ChildGuard {
+    let line = command_line(root, unit);
     let args: Vec<&str> = line[1..]
         .iter()
         .map(String::as_str)
@@ -106,17 +97,17 @@ fn the_installed_simulated_stack_rides_out_an_estimator_restart() {
     install(&root);
     std::fs::create_dir_all(root.join("var/lib/proprio")).unwrap();
     let prefix = unique_prefix("stack");
-    let env = environment(&root, &prefix);
+    adapt_configuration(&root, &prefix);
     let ipc = Ipc::new("stack-test", &prefix).unwrap();
     let health = ipc
         .subscriber::<Health>(Channel::Health(ProcessKind::RtLoop))
         .unwrap();
     let beliefs = ipc.subscriber::<Belief>(Channel::Belief).unwrap();
 
-    let rt = start(&root, "proprio-rt-loop.service", &env, &["--allow-non-rt"]);
-    let _sim = start(&root, "proprio-sim.service", &env, &[]);
-    let estimator = start(&root, "proprio-estimator.service", &env, &[]);
-    let _policy = start(&root, "proprio-policy-host.service", &env, &[]);
+    let rt = start(&root, "proprio-rt-loop.service", &["--allow-non-rt"]);
+    let _sim = start(&root, "proprio-sim.service", &[]);
+    let estimator = start(&root, "proprio-estimator.service", &[]);
+    let _policy = start(&root, "proprio-policy-host.service", &[]);
 
     poll_until(Duration::from_secs(60), "the first belief", || {
         beliefs.receive().unwrap().map(drop)
@@ -137,7 +128,7 @@ fn the_installed_simulated_stack_rides_out_an_estimator_restart() {
     );
 
     let restart_ns = ipc::clock::monotonic_ns();
-    let estimator = start(&root, "proprio-estimator.service", &env, &[]);
+    let estimator = start(&root, "proprio-estimator.service", &[]);
     let start_wait = Instant::now();
     // A belief of a state measured after the restart (the simulator stamps on this clock).
     poll_until(Duration::from_secs(60), "beliefs after the restart", || {

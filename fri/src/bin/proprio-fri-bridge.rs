@@ -6,7 +6,8 @@ use fri::bridge::{Bridge, BridgeConfig};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let config = match BridgeConfig::from_args(&args) {
+    let args = ipc::options::expand(&args, &["system", "fri_bridge"], false);
+    let config = match args.and_then(|args| BridgeConfig::from_args(&args)) {
         Ok(config) => config,
         Err(message) => {
             eprintln!("{message}");

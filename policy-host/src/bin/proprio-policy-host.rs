@@ -6,7 +6,14 @@ use policy_host::cli::host::HostCli;
 use policy_host::process::{HostParams, HostPorts, PolicyHost};
 
 fn main() -> ExitCode {
-    policy_host::cli::main_of("proprio-policy-host", HostCli::parse, run)
+    let parse = |args: &[String]| {
+        HostCli::parse(&ipc::options::expand(
+            args,
+            &["system", "policy_host"],
+            false,
+        )?)
+    };
+    policy_host::cli::main_of("proprio-policy-host", parse, run)
 }
 
 fn run(cli: HostCli) -> Result<(), String> {
