@@ -125,6 +125,9 @@ pub struct SessionCounters {
     pub fresh_commands: u64,
     /// COMMANDING_ACTIVE replies that held instead.
     pub holds: u64,
+    /// Of those, the holds because commanding was not allowed (quality, safety stop, fault);
+    /// the others held for want of a fresh command.
+    pub holds_not_allowed: u64,
     /// Misses: lost messages, timeouts and holds for want of a command, while commanding.
     pub misses: u64,
     /// Session state changes.
@@ -242,6 +245,8 @@ impl Session {
         self.counters.holds += 1;
         if for_want_of_command {
             self.miss(1);
+        } else {
+            self.counters.holds_not_allowed += 1;
         }
     }
 

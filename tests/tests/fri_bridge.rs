@@ -363,8 +363,13 @@ fn low_quality_and_a_safety_stop_hold_and_commanding_ends() {
     println!("{report:?}\n{:?}", outcome.summary);
     assert_clean_protocol(&report);
     assert_eq!(report.safety_stops, 1);
-    // 20 messages of FAIR quality and the 2 of the safety stop are held.
-    assert_eq!(outcome.summary.session.holds, 22, "{:?}", outcome.summary);
+    // 20 messages of FAIR quality and the 2 of the safety stop are held (besides any hold for
+    // want of a command in time, which a loaded machine can cause).
+    assert_eq!(
+        outcome.summary.session.holds_not_allowed, 22,
+        "{:?}",
+        outcome.summary
+    );
     assert!(report.messages_in(SessionState::CommandingActive) < 210);
     assert_eq!(outcome.summary.fault, None);
 }
