@@ -2,31 +2,24 @@
 //! cyclictest run, and every histogram, plot and the report are written. Needs cyclictest
 //! (Debian's rt-tests; `.ci/run` installs it if missing) and the right to use SCHED_FIFO.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
+
+use common::{free_udp_port, run_proprio};
 
 #[test]
 fn the_benchmark_suite_writes_every_histogram_plot_and_the_report() {
     let output = std::env::temp_dir().join(format!("proprio-bench-{}", std::process::id()));
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .expect("a free UDP port")
-        .port();
-    let repo_root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let run = Command::new(env!("CARGO_BIN_EXE_proprio"))
-        .current_dir(repo_root)
-        .args(["bench", "--duration", "5", "--particles", "60"])
-        .args(["--fri-port", &port.to_string()])
-        .arg("--output-dir")
-        .arg(&output)
-        .output()
-        .expect("proprio starts");
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(
-        run.status.success(),
-        "proprio bench failed:\n{stdout}\n{stderr}"
-    );
+    let port = free_udp_port().to_string();
+    let args = [
+        "bench",
+        "--duration",
+        "5",
+        "--particles",
+        "60",
+        "--fri-port",
+        &port,
+    ];
+    run_proprio(&args, &output);
     for name in [
         "rt-loop-state_to_command",
         "rt-loop-cycle_compute",

@@ -2,8 +2,9 @@
 //! policy host as processes, runs an episode of PEG-IN-HOLE with the shipped policy, reports
 //! it, and leaves no shared memory behind.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
+
+use common::{free_udp_port, run_proprio};
 
 /// The two tests each run the whole system in real time; one at a time on a 2-core machine.
 fn serial() -> std::sync::MutexGuard<'static, ()> {
@@ -16,29 +17,16 @@ fn the_main_job_completes_end_to_end() {
     let _serial = serial();
     let output = std::env::temp_dir().join(format!("proprio-main-job-{}", std::process::id()));
     // Short episodes keep the test brief: the whole chain runs, an outcome is judged.
-    // The other process binaries are built beside it by `cargo test --workspace`.
-    let repo_root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let run = Command::new(env!("CARGO_BIN_EXE_proprio"))
-        .current_dir(repo_root)
-        .args([
-            "demo",
-            "--episodes",
-            "2",
-            "--max-actions",
-            "6",
-            "--particles",
-            "60",
-        ])
-        .arg("--output-dir")
-        .arg(&output)
-        .output()
-        .expect("proprio starts");
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(
-        run.status.success(),
-        "proprio demo failed:\n{stdout}\n{stderr}"
-    );
+    let args = [
+        "demo",
+        "--episodes",
+        "2",
+        "--max-actions",
+        "6",
+        "--particles",
+        "60",
+    ];
+    let stdout = run_proprio(&args, &output);
     let episodes: Vec<&str> = stdout
         .lines()
         .filter(|l| l.starts_with("episode "))
@@ -66,26 +54,18 @@ fn the_main_job_completes_end_to_end() {
 fn the_whole_system_runs_an_episode_over_fri() {
     let _serial = serial();
     let output = std::env::temp_dir().join(format!("proprio-fri-job-{}", std::process::id()));
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .expect("a free UDP port")
-        .port();
-    let repo_root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let run = Command::new(env!("CARGO_BIN_EXE_proprio"))
-        .current_dir(repo_root)
-        .args(["demo", "--hardware", "fake-fri", "--episodes", "1"])
-        .args(["--max-actions", "6", "--particles", "60"])
-        .args(["--fri-port", &port.to_string()])
-        .arg("--output-dir")
-        .arg(&output)
-        .output()
-        .expect("proprio starts");
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(
-        run.status.success(),
-        "proprio demo over FRI failed:\n{stdout}\n{stderr}"
-    );
+    let port = free_udp_port().to_string();
+    let args = ["demo", "--hardware", "fake-fri", "--episodes", "1"];
+    let more = [
+        "--max-actions",
+        "6",
+        "--particles",
+        "60",
+        "--fri-port",
+        &port,
+    ];
+    let args: Vec<&str> = args.iter().chain(&more).copied().collect();
+    let stdout = run_proprio(&args, &output);
     let episode = stdout
         .lines()
         .find(|l| l.starts_with("episode 1 "))

@@ -33,6 +33,30 @@ pub fn binary(name: &str) -> PathBuf {
     path
 }
 
+/// Runs `deploy/install.sh` into the scratch root `root` with the binaries of this build; panics
+/// with its output when it fails, else returns its standard output.
+pub fn install_into(root: &Path) -> String {
+    let bin_dir = binary("proprio-rt-loop")
+        .parent()
+        .expect("binaries live in a folder")
+        .to_path_buf();
+    let out = Command::new("bash")
+        .arg(repo_root().join("deploy/install.sh"))
+        .arg("--root")
+        .arg(root)
+        .arg("--bin-dir")
+        .arg(bin_dir)
+        .output()
+        .expect("bash runs");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "install.sh failed:\n{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
 /// A service prefix no other test (or running system) uses.
 pub fn unique_prefix(label: &str) -> String {
     static COUNTER: AtomicU32 = AtomicU32::new(0);

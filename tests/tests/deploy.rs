@@ -5,33 +5,13 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use system_tests::{binary, repo_root};
+use system_tests::{install_into, repo_root};
 
 fn scratch_root(label: &str) -> PathBuf {
     let root = std::env::temp_dir().join(format!("proprio-deploy-{label}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
     std::fs::create_dir_all(&root).unwrap();
     root
-}
-
-/// Runs the install script into `root` with the binaries of this build.
-fn install(root: &Path) -> Output {
-    let bin_dir = binary("proprio-rt-loop").parent().unwrap().to_path_buf();
-    let out = Command::new("bash")
-        .arg(repo_root().join("deploy/install.sh"))
-        .arg("--root")
-        .arg(root)
-        .arg("--bin-dir")
-        .arg(bin_dir)
-        .output()
-        .expect("bash runs");
-    assert!(
-        out.status.success(),
-        "install.sh failed:\n{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 fn verify(root: &Path, unit: &str) -> Output {
@@ -56,7 +36,7 @@ fn units() -> Vec<String> {
 #[test]
 fn every_unit_passes_systemd_analyze_verify() {
     let root = scratch_root("verify");
-    install(&root);
+    install_into(&root);
     // The host's own units (sysinit.target, network-online.target, ...) seen from the root.
     std::fs::create_dir_all(root.join("usr/lib/systemd")).unwrap();
     std::os::unix::fs::symlink(
@@ -94,7 +74,7 @@ fn every_unit_passes_systemd_analyze_verify() {
 #[test]
 fn install_is_idempotent_and_keeps_an_edited_configuration() {
     let root = scratch_root("idem");
-    let first = String::from_utf8_lossy(&install(&root).stdout).to_string();
+    let first = install_into(&root);
     assert!(first.contains("installed"), "{first}");
     for path in [
         "opt/proprio/bin/proprio-fri-bridge",
@@ -112,7 +92,7 @@ fn install_is_idempotent_and_keeps_an_edited_configuration() {
         std::fs::read_to_string(&config).unwrap()
     );
     std::fs::write(&config, &edited).unwrap();
-    let second = String::from_utf8_lossy(&install(&root).stdout).to_string();
+    let second = install_into(&root);
     assert!(second.contains("everything already in place"), "{second}");
     assert_eq!(std::fs::read_to_string(&config).unwrap(), edited);
     let _ = std::fs::remove_dir_all(&root);

@@ -7,28 +7,11 @@
 //! `LimitRTPRIO=` or `LimitMEMLOCK=` applies and the test host may refuse SCHED_FIFO.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use ipc::Ipc;
 use shm_types::{Belief, Channel, Health, ProcessKind};
-use system_tests::{ChildGuard, binary, poll_until, repo_root, unique_prefix};
-
-fn install(root: &Path) {
-    let bin_dir = binary("proprio-rt-loop").parent().unwrap().to_path_buf();
-    let ok = Command::new("bash")
-        .arg(repo_root().join("deploy/install.sh"))
-        .args([
-            "--root".as_ref(),
-            root.as_os_str(),
-            "--bin-dir".as_ref(),
-            bin_dir.as_os_str(),
-        ])
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "install.sh failed");
-}
+use system_tests::{ChildGuard, install_into, poll_until, unique_prefix};
 
 /// The unit's ExecStart, with its paths under `root`.
 fn command_line(root: &Path, unit: &str) -> Vec<String> {
@@ -94,7 +77,7 @@ fn rt_health(sub: &ipc::Subscriber<Health>, after_seq: u64, timeout: Duration) -
 fn the_installed_simulated_stack_rides_out_an_estimator_restart() {
     let root = std::env::temp_dir().join(format!("proprio-stack-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    install(&root);
+    install_into(&root);
     std::fs::create_dir_all(root.join("var/lib/proprio")).unwrap();
     let prefix = unique_prefix("stack");
     adapt_configuration(&root, &prefix);
