@@ -68,6 +68,10 @@ pub struct RtConfig {
     pub retract_max_velocity_rad_s: f64,
     /// Load limit per joint on K (q_d − q) (N·m); half of each joint's effort limit if absent.
     pub load_limit_nm: Option<Vec<f64>>,
+    /// Time constant of the first-order low-pass on the tracking error q_d − q that the load
+    /// check compares (s); 0 checks every raw sample. Encoder noise passes into the raw error
+    /// one to one (1° on a 200 N·m/rad joint is 3.5 N·m), a sustained load does not average out.
+    pub load_filter_time_constant_s: f64,
     /// Keep the reference this far inside the position limits (deg).
     pub position_limit_margin_deg: f64,
     /// Time constant of the critically damped position-limit rows (s).
@@ -101,6 +105,7 @@ impl Default for RtConfig {
             retract_after_s: None,
             retract_max_velocity_rad_s: 0.5,
             load_limit_nm: None,
+            load_filter_time_constant_s: 0.05,
             position_limit_margin_deg: 2.0,
             position_limit_time_constant_s: 0.1,
             orientation_weight: 0.1,
@@ -232,6 +237,10 @@ impl RtConfig {
         ];
         if let Some((field, _, expected)) = checks.iter().find(|(_, ok, _)| !ok) {
             return Err(invalid(field, expected));
+        }
+        let time = self.load_filter_time_constant_s;
+        if !(time.is_finite() && time >= 0.0) {
+            return Err(invalid("load_filter_time_constant_s", "a time >= 0"));
         }
         if self.retract_after_s.is_some_and(|t| !positive(t)) {
             return Err(invalid("retract_after_s", "a time > 0"));

@@ -117,6 +117,7 @@ pub fn cycle_params(
         choice_max_age_ns: (config.choice_max_age_ms * 1e6) as u64,
         stiffness,
         load_limit_nm,
+        load_filter_gain: low_pass_gain(dt_s, config.load_filter_time_constant_s),
         safe_mode: config.safe_controller,
         retract: Retract {
             q_safe_rad: q_safe,
@@ -173,4 +174,10 @@ pub fn load_config(path: Option<&Path>) -> Result<RtConfig, SetupError> {
         Some(path) => Ok(RtConfig::load(path)?),
         None => Ok(RtConfig::default()),
     }
+}
+
+/// The gain α of the discrete first-order low-pass x ← x + α (u − x) with time constant
+/// `time_constant_s` at step `dt_s`: 1 (no filtering) for a time constant of 0.
+fn low_pass_gain(dt_s: f64, time_constant_s: f64) -> f64 {
+    dt_s / (time_constant_s + dt_s)
 }

@@ -35,8 +35,11 @@ pub struct CycleParams {
     pub choice_max_age_ns: u64,
     /// Joint stiffness K of the robot's impedance controller, for the load check.
     pub stiffness: JointVector,
-    /// Limit on |K (q_d − q)| per joint (N·m).
+    /// Limit on |K (q_d − q)| per joint (N·m), q_d − q low-passed.
     pub load_limit_nm: JointVector,
+    /// Gain α in (0, 1] of the low-pass on the tracking error the load check compares
+    /// (1: the raw error of each cycle).
+    pub load_filter_gain: f64,
     /// The safe controller.
     pub safe_mode: SafeMode,
     /// The retract controller.
@@ -110,6 +113,8 @@ pub struct Cycle {
     belief_refused: bool,
     choice_refused: bool,
     warm_start: JointVector,
+    /// The low-passed tracking error q_d − q of the load check (rad).
+    tracking_error_filtered_rad: JointVector,
     faulted_in_a_row: u64,
     command_seq: u64,
     counters: Counters,
@@ -142,6 +147,7 @@ impl Cycle {
             belief_refused: false,
             choice_refused: false,
             warm_start: JointVector::zeros(),
+            tracking_error_filtered_rad: JointVector::zeros(),
             faulted_in_a_row: 0,
             command_seq: 0,
             counters: Counters::default(),
@@ -315,16 +321,25 @@ impl Cycle {
             self.reference = Some(setpoint::emergency_rest(&self.robot, q_measured));
             self.episode = state.episode;
             self.warm_start = JointVector::zeros();
+            self.tracking_error_filtered_rad = JointVector::zeros();
         } else if state.header.seq > self.last_state_seq + 1 {
             self.counters.skipped_states += state.header.seq - self.last_state_seq - 1;
         }
         self.last_state_seq = state.header.seq;
     }
 
-    /// The impedance torque of the tracking error must stay within the load limit.
-    fn load_check(&self, reference: &Reference, q_measured: &JointVector) -> Result<(), Fallback> {
+    /// The impedance torque of the low-passed tracking error must stay within the load limit.
+    fn load_check(
+        &mut self,
+        reference: &Reference,
+        q_measured: &JointVector,
+    ) -> Result<(), Fallback> {
+        let gain = self.params.load_filter_gain;
         for i in 0..self.robot.dof() {
-            let torque = self.params.stiffness[i] * (reference.q_rad[i] - q_measured[i]);
+            let error_rad = reference.q_rad[i] - q_measured[i];
+            let filtered = &mut self.tracking_error_filtered_rad[i];
+            *filtered += gain * (error_rad - *filtered);
+            let torque = self.params.stiffness[i] * *filtered;
             if torque.abs() > self.params.load_limit_nm[i] {
                 return Err(Fallback::LoadLimit { joint: i as u32 });
             }

@@ -51,6 +51,11 @@ fn errors_name_the_file_and_the_field() {
             "[rt_loop]\nload_limit_nm = [1.0, 0.0]\n",
             "rt_loop.load_limit_nm",
         ),
+        (
+            "filter.toml",
+            "[rt_loop]\nload_filter_time_constant_s = -0.01\n",
+            "rt_loop.load_filter_time_constant_s",
+        ),
     ];
     for (name, text, mention) in cases {
         let err = RtConfig::load(&write(name, text)).unwrap_err().to_string();

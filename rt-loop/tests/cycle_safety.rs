@@ -253,18 +253,29 @@ fn a_state_with_nan_is_refused_and_the_reference_holds() {
 }
 
 #[test]
-fn the_load_limit_is_a_fault() {
+fn a_sustained_load_is_a_fault() {
     let cube = cube_task().prior.modes[0].mean.isometry();
     let mut run = Lockstep::new(&RtConfig::default());
     after(&mut run, 10, |r| r.steer(&[cube, cube], 0));
-    // The arm is pushed 0.5 rad off its reference on A2: 100 N·m against a 88 N·m limit.
-    let mut q = run.world.robot_q();
-    q[1] += 0.5;
-    run.world.set_robot_state(&q, &JointVector::zeros());
-    let out = after(&mut run, 1, |r| r.steer(&[cube, cube], 0));
+    // An external push holds A2 0.5 rad off its reference: 100 N·m against a 88 N·m limit.
+    let mut pushed = run.world.robot_q();
+    pushed[1] += 0.5;
+    let mut tripped = None;
+    for cycle in 1..=60 {
+        run.world.set_robot_state(&pushed, &JointVector::zeros());
+        let out = after(&mut run, 1, |r| r.steer(&[cube, cube], 0));
+        if out.fallback.is_some() {
+            tripped = Some((cycle, out));
+            break;
+        }
+    }
+    let (cycle, out) = tripped.expect("the load check trips while the push lasts");
     assert_eq!(out.fallback, Some(Fallback::LoadLimit { joint: 1 }));
     assert_eq!(out.active, Active::Yield);
-    // The reference gives way to the displaced arm until the load is within the limit.
+    // The low-passed error (τ = 50 ms, 5 ms cycles) reaches 88% of the step in 22 cycles:
+    // not on the first sample, but well within a tenth of a second or so.
+    assert!((15..=30).contains(&cycle), "tripped after {cycle} cycles");
+    // Released, the reference gives way to the displaced arm until the load is relieved.
     let out = after(&mut run, 100, |r| r.steer(&[cube, cube], 0));
     assert_eq!(
         out.active,
@@ -272,6 +283,30 @@ fn the_load_limit_is_a_fault() {
         "the load was relieved"
     );
     assert!(run.cycle.counters().fallbacks[Fallback::LoadLimit { joint: 0 }.kind()] > 1);
+}
+
+/// Load-limit faults in 2,000 cycles (10 s) of tracking a free-space target with 2° of
+/// encoder noise (the paper's 2σ_nom).
+fn load_faults_under_encoder_noise(config: &RtConfig) -> u64 {
+    let cube = cube_task().prior.modes[0].mean.isometry();
+    let mut run = Lockstep::new(config);
+    run.sigma_rad = 2.0f64.to_radians();
+    after(&mut run, 2_000, |r| r.steer(&[cube, cube], 0));
+    run.cycle.counters().fallbacks[Fallback::LoadLimit { joint: 0 }.kind()]
+}
+
+#[test]
+fn encoder_noise_alone_does_not_trip_the_filtered_load_check() {
+    // Raw, 2° of noise is 7 N·m per σ of K (q_d − q) against the wrist's 20 N·m limit.
+    let raw = RtConfig {
+        load_filter_time_constant_s: 0.0,
+        ..RtConfig::default()
+    };
+    assert!(
+        load_faults_under_encoder_noise(&raw) > 0,
+        "the raw check is expected to trip on noise: the filter has something to do"
+    );
+    assert_eq!(load_faults_under_encoder_noise(&RtConfig::default()), 0);
 }
 
 #[test]
