@@ -36,6 +36,8 @@ root after `cargo build --release`.
 options:
   --task FILE          task file [assets/tasks/peg-in-hole.toml]
   --policy FILE        policy model [policy-host/models/peg-in-hole.onnx]
+  --epsilon X          the policy's exploration, a random controller with probability X per
+                       decision [0.1: how the shipped models are evaluated]
   --episodes N         episodes [3]
   --seed N             seed of the first episode; the others follow [10000000]
   --particles N        the estimator's particles [150: what keeps up beside rt-loop and the
@@ -143,6 +145,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
         &[
             "--task",
             "--policy",
+            "--epsilon",
             "--episodes",
             "--seed",
             "--particles",
@@ -159,6 +162,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
             "--policy",
             PathBuf::from("policy-host/models/peg-in-hole.onnx"),
         )?,
+        policy_epsilon: flags.get("--epsilon", policy_host::episode::chooser::SHIPPED_EPSILON)?,
         episodes: flags.get("--episodes", 3)?,
         first_seed: flags.get("--seed", policy_host::eval::EVAL_SEED_BASE)?,
         particles: flags.get("--particles", 150)?,

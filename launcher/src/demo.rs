@@ -46,6 +46,8 @@ pub struct DemoPlan {
     pub task: PathBuf,
     /// The policy (ONNX, with its golden file).
     pub policy: PathBuf,
+    /// The policy's exploration ε (see `proprio-policy-host --help`).
+    pub policy_epsilon: f64,
     /// Episodes to run.
     pub episodes: usize,
     /// Seed of the first episode; the others follow.
@@ -133,6 +135,7 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
     let prefix = plan.prefix.as_str();
     let particles = plan.particles.to_string();
     let policy = plan.policy.to_string_lossy().to_string();
+    let epsilon = plan.policy_epsilon.to_string();
     let common = ["--task", task.as_str(), "--prefix", prefix];
     let (bind, histogram) = match plan.hardware {
         Hardware::Sim => (String::new(), String::new()),
@@ -170,7 +173,14 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
         ),
         (
             "proprio-policy-host",
-            vec!["--policy", &policy, "--output-dir", &out],
+            vec![
+                "--policy",
+                &policy,
+                "--epsilon",
+                &epsilon,
+                "--output-dir",
+                &out,
+            ],
         ),
     ];
     let mut started = Vec::new();

@@ -227,6 +227,10 @@ pub struct Transition<'a> {
     pub reward: f32,
     /// The next state is terminal: no value beyond it.
     pub terminal: bool,
+    /// The discounted return from this step to the episode's end, Σ γᵏ r, with the value of
+    /// never succeeding, −1/(1−γ), after a timeout that is not a failure: the episode's own
+    /// verdict on the step, for Monte-Carlo mixed targets.
+    pub return_to_go: f32,
 }
 
 /// What the outcomes cost, beyond −1 per action.
@@ -237,6 +241,8 @@ pub struct Costs {
     /// Whether running out of actions is a failure (terminal, with the penalty) or just the
     /// end of the data (not terminal: the state's value is bootstrapped).
     pub timeout_is_failure: bool,
+    /// The discount γ of the returns.
+    pub gamma: f32,
 }
 
 /// The transitions of `episode`. A success ends in a terminal state of value 0; a failure
@@ -251,18 +257,33 @@ pub fn transitions(episode: &Episode, costs: Costs) -> impl Iterator<Item = Tran
         Outcome::LoadLimit | Outcome::ObjectLost => true,
     };
     let terminal = failed || episode.outcome == Outcome::Success;
+    let reward = move |k: usize| {
+        if k == last && failed {
+            -1.0 - costs.failure_penalty
+        } else {
+            -1.0
+        }
+    };
+    // The returns, from the end backwards.
+    let mut returns = vec![0.0f32; episode.actions.len()];
+    let mut to_go = if terminal {
+        0.0
+    } else {
+        -1.0 / (1.0 - costs.gamma)
+    };
+    for k in (0..returns.len()).rev() {
+        to_go = reward(k) + costs.gamma * to_go;
+        returns[k] = to_go;
+    }
     episode.actions.iter().enumerate().map(move |(k, a)| {
         let final_step = k == last;
         Transition {
             observation: &episode.observations[k],
             action: *a,
             next: &episode.observations[k + 1],
-            reward: if final_step && failed {
-                -1.0 - costs.failure_penalty
-            } else {
-                -1.0
-            },
+            reward: reward(k),
             terminal: final_step && terminal,
+            return_to_go: returns[k],
         }
     })
 }

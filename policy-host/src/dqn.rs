@@ -3,8 +3,14 @@
 //!
 //! y = r + γ (1 − terminal) Q_target(s′, argmaxₐ Q_online(s′, a)),
 //!
-//! and the online network descends the Huber loss of Q_online(s, a) − y. The target network
+//! and the online network descends the loss of Q_online(s, a) − y: squared, or Huber's with a
+//! finite δ. The target network
 //! copies the online one every `target_update_steps` steps.
+//!
+//! Optionally the target mixes in the step's own Monte-Carlo return G (mixed Monte-Carlo
+//! targets, Ostrovski et al. 2017): y = (1 − β) y + β G. G is the value of the policy that
+//! collected the data, which the bootstrapped target on a few hundred episodes cannot
+//! override with values of actions the data never tried; β = 0 is plain double Q-learning.
 
 use nalgebra::DMatrix;
 use rand::{Rng, RngExt};
@@ -22,8 +28,14 @@ pub struct DqnSettings {
     pub batch: usize,
     /// Gradient steps between copies into the target network.
     pub target_update_steps: u32,
-    /// Beyond this TD error the loss grows linearly (Huber's δ).
+    /// Beyond this TD error the loss grows linearly (Huber's δ); infinite by default, the
+    /// squared error. With δ small against the values' spread (here 1 against values in
+    /// [−100, 0]) the fit tends to the median of the targets, not their mean: where success
+    /// follows an action in fewer than half of the samples, the median is the failure's value
+    /// whatever the action, and the network learns nothing about which action helps.
     pub huber_delta: f32,
+    /// Weight β of the Monte-Carlo return in the target (0: none).
+    pub monte_carlo_mix: f32,
     /// Adam and the L2 regularisation.
     pub adam: AdamSettings,
 }
@@ -34,7 +46,8 @@ impl Default for DqnSettings {
             gamma: 0.98,
             batch: 64,
             target_update_steps: 500,
-            huber_delta: 1.0,
+            huber_delta: f32::INFINITY,
+            monte_carlo_mix: 0.0,
             adam: AdamSettings::default(),
         }
     }
@@ -122,18 +135,22 @@ impl Trainer {
             .iter()
             .enumerate()
             .map(|(i, t)| {
-                if t.terminal {
-                    return t.reward;
-                }
-                let column: Vec<f32> = q_online.column(i).iter().copied().collect();
-                t.reward + self.settings.gamma * q_target[(argmax(&column), i)]
+                let bootstrapped = if t.terminal {
+                    t.reward
+                } else {
+                    let column: Vec<f32> = q_online.column(i).iter().copied().collect();
+                    t.reward + self.settings.gamma * q_target[(argmax(&column), i)]
+                };
+                let beta = self.settings.monte_carlo_mix;
+                (1.0 - beta) * bootstrapped + beta * t.return_to_go
             })
             .collect();
         (x, targets)
     }
 }
 
-fn huber(error: f32, delta: f32) -> f32 {
+/// The Huber loss of `error` with threshold `delta`.
+pub fn huber(error: f32, delta: f32) -> f32 {
     let a = error.abs();
     if a <= delta {
         0.5 * a * a

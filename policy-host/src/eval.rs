@@ -94,8 +94,10 @@ pub struct EvalPlan {
     pub particles: usize,
     /// Worker threads.
     pub threads: usize,
-    /// Seed of the random method's choices.
+    /// Seed of the random method's choices and the policies' exploration.
     pub seed: u64,
+    /// Exploration ε of the policies (0: greedy).
+    pub epsilon: f64,
 }
 
 /// Runs `method` on the evaluation seeds.
@@ -122,6 +124,8 @@ pub fn evaluate(
             ChooserSpec::Policy {
                 path: policy,
                 metadata: &expected,
+                epsilon: plan.epsilon,
+                seed: plan.seed,
             },
             Some(policy.clone()),
         ),
@@ -184,7 +188,8 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
     let mut out = format!(
         "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles, {} worker threads.\n\
-         Cost: mean time to goal of the successful episodes.\n\n\
+         Policies choose ε-greedily with ε = {}; cost: mean time to goal of the successful \
+         episodes.\n\n\
          | method | success | cost (s) | timeout | load limit | object lost | wall time (s) | policy |\n\
          |---|---|---|---|---|---|---|---|\n",
         context.task.name,
@@ -194,6 +199,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         EVAL_SEED_BASE + plan.episodes.saturating_sub(1) as u64,
         plan.particles,
         plan.threads,
+        plan.epsilon,
     );
     for r in results {
         let cost = r.mean_cost_s.map_or("–".to_string(), |c| format!("{c:.1}"));

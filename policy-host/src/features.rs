@@ -23,6 +23,12 @@
 //! variances are centred on a 1 cm / 0.01 rad spread and a unit is a factor of e⁴ ≈ 55. All
 //! values are f32, the type of the network.
 //!
+//! Every value is finally clamped to ±[`FEATURE_LIMIT`] (±1 m of position). A mode can leave
+//! the scene: a pushed object's particles that fall off the table drift metres down (in
+//! ACTIVE-LOCALIZATION rollouts at 100 particles a mean reached 28 m below the table, a feature
+//! of −282), and one such input is enough to make Q-learning's targets run away. Within the
+//! workspace nothing reaches the limit.
+//!
 //! The fully observable baseline (DQN+MLE) sees a point instead: the joints and the object
 //! pose, with the same normalisation as a component's mean ([`FeatureLayout::write_point`]).
 
@@ -43,6 +49,8 @@ pub const LOG_VARIANCE_CENTRE: f64 = -9.210340371976182; // ln 1e-4
 pub const LOG_VARIANCE_SCALE: f64 = 4.0;
 /// Variances are clamped from below at this before the log (feature −4.6).
 pub const MIN_VARIANCE: f64 = 1e-12;
+/// Every feature is clamped to ±this.
+pub const FEATURE_LIMIT: f32 = 10.0;
 
 /// Why a belief does not fit the layout.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -129,6 +137,7 @@ impl FeatureLayout {
         for (component, chunk) in belief.components().iter().zip(chunks) {
             self.write_component(component, chunk);
         }
+        clamp(out);
         Ok(())
     }
 
@@ -138,6 +147,7 @@ impl FeatureLayout {
         let n = self.n_joints;
         write_f32(&mut out[..n], &q_rad[..n]);
         self.write_pose(pose_world_object, &mut out[n..n + 6]);
+        clamp(&mut out[..n + 6]);
     }
 
     fn write_component(&self, c: &GmmComponent, out: &mut [f32]) {
@@ -171,6 +181,12 @@ impl FeatureLayout {
 /// estimator's own floor is 10⁻⁶) count as that, so every feature stays within a few units.
 fn log_variance(variance: f64) -> f64 {
     (variance.max(MIN_VARIANCE).ln() - LOG_VARIANCE_CENTRE) / LOG_VARIANCE_SCALE
+}
+
+fn clamp(out: &mut [f32]) {
+    for value in out {
+        *value = value.clamp(-FEATURE_LIMIT, FEATURE_LIMIT);
+    }
 }
 
 fn write_f32(out: &mut [f32], values: &[f64]) {

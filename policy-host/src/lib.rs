@@ -16,6 +16,7 @@
 //! - [`plot`], [`progress`]: the training curve as PNG, progress on long runs;
 //! - [`cli`]: the command lines of the binaries.
 
+pub mod augment;
 pub mod cli;
 pub mod dataset;
 pub mod dqn;

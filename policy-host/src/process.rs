@@ -1,7 +1,8 @@
 //! The policy-host process: the latest belief in, a controller choice out, at 2 Hz.
 //!
 //! Each decision takes the newest valid `Belief`, turns it into features (the layout shared with
-//! training, [`crate::features`]), runs the network under tract and publishes the arg-max as a
+//! training, [`crate::features`]), runs the network under tract and publishes the arg-max (or,
+//! with an exploration ε, now and then a random controller: [`explore`]) as a
 //! `ControllerChoice` that carries the Q-values and the belief's sequence number. A belief that
 //! says the estimator re-initialised (a new episode, or a restart) is decided on at once, so the
 //! first choice of an episode does not wait for the next period. Without a fresh belief nothing
@@ -20,11 +21,13 @@ use shm_types::{
     Belief, BeliefFlags, Channel, ControllerChoice, Health, ProcessKind, ProcessState,
 };
 
-use crate::episode::chooser::argmax;
+use crate::episode::chooser::explore;
 use crate::features::{BELIEF_LAYOUT, FeatureLayout};
 use crate::onnx::PolicyMetadata;
 use crate::policy::{Policy, PolicyError};
 use model::task::Task;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 /// Loads a belief policy for `task` as the process runs it: the estimator's default number of
 /// mixture components, and the controllers rt-loop builds from the task's target grid.
@@ -76,6 +79,10 @@ pub struct HostParams {
     pub max_choices: Option<u64>,
     /// Where the latency histogram goes.
     pub output_dir: PathBuf,
+    /// Exploration ε: a random controller with this probability at a decision (0: greedy).
+    pub epsilon: f64,
+    /// Seed of the exploration.
+    pub seed: u64,
 }
 
 /// What the process counted.
@@ -108,6 +115,7 @@ pub struct PolicyHost {
     next_due_ns: u64,
     health_seq: u64,
     heartbeat: ipc::systemd::Heartbeat,
+    rng: ChaCha8Rng,
 }
 
 /// How often the loop looks for a re-initialised belief between decisions.
@@ -122,6 +130,7 @@ impl PolicyHost {
         params: HostParams,
     ) -> Self {
         let n_controllers = policy.metadata().n_controllers;
+        let seed = params.seed;
         Self {
             features: vec![0.0; layout.belief_len()],
             q: vec![0.0; n_controllers],
@@ -136,6 +145,7 @@ impl PolicyHost {
             next_due_ns: 0,
             health_seq: 0,
             heartbeat: ipc::systemd::Heartbeat::new(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
 
@@ -229,7 +239,7 @@ impl PolicyHost {
             self.counters.inference_failures += 1;
             return false;
         }
-        let index = argmax(&self.q);
+        let index = explore(&self.q, self.params.epsilon, &mut self.rng);
         let choice = ControllerChoice::new(
             self.counters.choices + 1,
             monotonic_ns(),

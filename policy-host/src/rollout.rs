@@ -38,6 +38,10 @@ pub enum ChooserSpec<'a> {
         path: &'a std::path::Path,
         /// What the policy must match.
         metadata: &'a crate::onnx::PolicyMetadata,
+        /// Its exploration ε (0: greedy).
+        epsilon: f64,
+        /// Seed of the exploration; `seed` mixes into each episode's stream.
+        seed: u64,
     },
 }
 
@@ -108,16 +112,26 @@ fn work(
 ) -> Result<Vec<(usize, Episode)>, EpisodeError> {
     let mut runner = EpisodeRunner::new(task, settings.clone())?;
     let mut policy = match spec {
-        ChooserSpec::Policy { path, metadata } => {
-            Some(PolicyChooser::new(Policy::load(path, metadata)?))
-        }
+        ChooserSpec::Policy {
+            path,
+            metadata,
+            epsilon,
+            seed,
+        } => Some(PolicyChooser::with_exploration(
+            Policy::load(path, metadata)?,
+            epsilon,
+            ChaCha8Rng::seed_from_u64(seed),
+        )),
         _ => None,
     };
     let mut out = Vec::with_capacity(mine.len());
     for (index, seed) in mine {
         let stream = |base: u64| ChaCha8Rng::seed_from_u64(estimator::motion::mix(base, *seed));
         let episode = match (spec, policy.as_mut()) {
-            (_, Some(chooser)) => runner.run(*seed, chooser as &mut dyn Chooser)?,
+            (ChooserSpec::Policy { seed: base, .. }, Some(chooser)) => {
+                chooser.reseed(stream(base));
+                runner.run(*seed, chooser as &mut dyn Chooser)?
+            }
             (ChooserSpec::Random { seed: base }, None) => {
                 runner.run(*seed, &mut RandomChooser::new(stream(base)))?
             }
@@ -132,7 +146,7 @@ fn work(
                 *seed,
                 &mut GreedyChooser::new(network, epsilon, stream(base)),
             )?,
-            (ChooserSpec::Policy { .. }, None) => {
+            (ChooserSpec::Policy { .. }, None) | (_, Some(_)) => {
                 return Err(EpisodeError::Internal("the policy was not loaded".into()));
             }
         };

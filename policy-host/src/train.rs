@@ -4,8 +4,15 @@
 //! 2. episodes greedy in that network; the final network trained on both sets, continuing
 //!    from the first.
 //!
+//! The greedy episodes may come in rounds (`greedy_rounds`): each round runs greedy in the
+//! network as it is, then trains on everything so far. With one round this is the paper's
+//! scheme; more rounds bring the data closer to what the network does, so that an action it
+//! overvalues on the random data is tried and corrected (offline Q-learning on few episodes
+//! otherwise settles on such actions). The episodes may also be used in both component orders
+//! ([`crate::augment`]).
+//!
 //! Each episode draws its ground truth from the task's prior. The estimator runs with
-//! `particles` (fewer than the deployed 300, to fit this machine); the evaluation uses 300.
+//! `particles` (fewer than the deployed 300, to fit this machine); the evaluation states its own.
 //! The output folder receives the rollouts, the ONNX model with its golden file, the training
 //! curve as a PNG and a Markdown report of the settings, times and losses.
 
@@ -16,6 +23,7 @@ use model::task::Task;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::augment::ComponentShape;
 use crate::dataset::{Costs, Rollouts, Transition, transitions};
 use crate::dqn::{DqnSettings, Trainer, sample};
 use crate::episode::{
@@ -36,8 +44,17 @@ pub struct TrainingPlan {
     pub name: String,
     /// Episodes with random choices (the paper: 20,000).
     pub random_episodes: usize,
-    /// Episodes greedy in the first network (the paper: 7,500).
+    /// Episodes greedy in the network under training (the paper: 7,500), in all rounds.
     pub greedy_episodes: usize,
+    /// Rounds the greedy episodes are split into, each followed by training on all data so
+    /// far (the paper: 1).
+    pub greedy_rounds: usize,
+    /// Train on every belief episode in both component orders as well.
+    pub mirror_components: bool,
+    /// Episodes (training seeds) that measure the final network with the rounds' exploration;
+    /// with any, the network exported is the best of those the rounds and this measured. 0
+    /// exports the final network unmeasured (the paper's scheme).
+    pub validation_episodes: usize,
     /// Exploration in the greedy episodes.
     pub greedy_epsilon: f64,
     /// Gradient steps on the random episodes.
@@ -56,8 +73,9 @@ pub struct TrainingPlan {
     pub dqn: DqnSettings,
     /// What failures cost (a failure must not look like a cheap end).
     pub costs: Costs,
-    /// Train on the rollouts an earlier run saved in this folder (`random.episodes`,
-    /// `greedy.episodes`) instead of generating them.
+    /// Start from the rollouts an earlier run saved in this folder: its `random.episodes`
+    /// replace the random stage, its `greedy.episodes` (if any) join the greedy data, and the
+    /// greedy rounds add `greedy_episodes` more (none to only retrain).
     pub reuse: Option<PathBuf>,
 }
 
@@ -66,14 +84,21 @@ pub struct TrainingPlan {
 pub struct TrainingReport {
     /// Success rate of the random episodes.
     pub random_success: f64,
-    /// Success rate of the greedy episodes.
-    pub greedy_success: f64,
+    /// Success rate of the greedy episodes of each round.
+    pub greedy_success: Vec<f64>,
+    /// Success rate of the final network on the validation episodes, if any ran.
+    pub validation_success: Option<f64>,
+    /// Which network was exported when validation chose: the index of its round (the number
+    /// of rounds for the final network).
+    pub chosen: Option<usize>,
     /// Transitions in the random and in both sets.
     pub transitions: (usize, usize),
     /// Random and greedy episodes trained on (run or reused).
     pub episodes: (usize, usize),
-    /// Wall time of each part (s): random rollouts, first training, greedy rollouts, final
-    /// training.
+    /// Of those, the random and greedy episodes reused from an earlier run's folder.
+    pub reused: (usize, usize),
+    /// Wall time of each part (s): random rollouts, first training, greedy rollouts (all
+    /// rounds), training after them.
     pub wall_s: [f64; 4],
     /// Mean TD loss per window of gradient steps: (step, loss).
     pub curve: Vec<(f64, f64)>,
@@ -83,6 +108,9 @@ pub struct TrainingReport {
 
 /// Extra cost of a failure's last transition: 50 actions, half the longest episode.
 pub const FAILURE_PENALTY: f32 = 50.0;
+
+/// The seed stream of the validation episodes (random 1, greedy 2).
+const VALIDATION_SEED_STREAM: u64 = 3;
 
 /// Gradient steps per point of the training curve.
 const CURVE_WINDOW: u32 = 250;
@@ -102,10 +130,12 @@ pub enum TrainingError {
         reason: String,
     },
     /// Training diverged.
-    #[error("training diverged: a parameter is no longer finite after {steps} steps")]
+    #[error("training diverged after {steps} steps: {what}")]
     Diverged {
         /// Gradient steps taken.
         steps: i32,
+        /// What shows it.
+        what: String,
     },
 }
 
@@ -139,6 +169,8 @@ pub fn train(
     let runner = EpisodeRunner::new(task, plan.runner.clone())?;
     let (inputs, actions) = (runner.feature_len(), runner.n_controllers());
     let metadata = metadata(task, &runner, plan.observability);
+    let mirror = mirror_shape(plan, &runner);
+    let bound = loss_bound(&plan.dqn, plan.costs);
     let mut rng = ChaCha8Rng::seed_from_u64(plan.seed);
     let mut wall_s = [0.0; 4];
 
@@ -151,57 +183,219 @@ pub fn train(
     let architecture = Architecture::paper(inputs, actions);
     let mut trainer = Trainer::new(architecture, plan.dqn, &mut rng);
     let mut curve = Vec::new();
-    let random_set: Vec<Transition> = random
-        .iter()
-        .flat_map(|e| transitions(e, plan.costs))
-        .collect();
+    let random_data = TrainingData::new(&random, mirror);
     fit(
         &mut trainer,
-        &random_set,
+        &random_data.transitions(plan.costs),
         plan.initial_steps,
         &mut rng,
         &mut curve,
         "training on random episodes",
+        bound,
     )?;
     wall_s[1] = clock.elapsed().as_secs_f64();
 
-    let clock = Instant::now();
-    let spec = ChooserSpec::Greedy {
-        network: &trainer.online,
-        epsilon: plan.greedy_epsilon,
-        seed: plan.seed,
+    let mut greedy = match &plan.reuse {
+        Some(dir) if dir.join(Stage::GREEDY.file()).exists() => {
+            load(dir, Stage::GREEDY.name, inputs, actions)?
+        }
+        _ => Vec::new(),
     };
-    let greedy = stage_rollouts(task, plan, out, Stage::GREEDY, spec, (inputs, actions))?;
-    wall_s[2] = clock.elapsed().as_secs_f64();
+    let reused = (
+        if plan.reuse.is_some() {
+            random.len()
+        } else {
+            0
+        },
+        greedy.len(),
+    );
+    let mut greedy_success = Vec::new();
+    let mut candidates = Vec::new();
+    let rounds = greedy_rounds(plan, greedy.len());
+    for (round, seeds) in rounds.iter().enumerate() {
+        let clock = Instant::now();
+        if !seeds.is_empty() {
+            let label = format!("greedy round {}/{}", round + 1, rounds.len());
+            let episodes = greedy_episodes(task, plan, &trainer.online, seeds, &label)?;
+            greedy_success.push(success_rate(&episodes));
+            candidates.push((success_rate(&episodes), trainer.online.clone()));
+            greedy.extend(episodes);
+        }
+        save(out, Stage::GREEDY.name, inputs, actions, &greedy)?;
+        wall_s[2] += clock.elapsed().as_secs_f64();
+
+        let clock = Instant::now();
+        let all: Vec<Episode> = random.iter().chain(&greedy).cloned().collect();
+        let data = TrainingData::new(&all, mirror);
+        let steps = round_steps(plan.final_steps, rounds.len(), round);
+        let label = format!("training after round {}/{}", round + 1, rounds.len());
+        let set = data.transitions(plan.costs);
+        fit(
+            &mut trainer,
+            &set,
+            steps,
+            &mut rng,
+            &mut curve,
+            &label,
+            bound,
+        )?;
+        wall_s[3] += clock.elapsed().as_secs_f64();
+    }
 
     let clock = Instant::now();
-    let both: Vec<Transition> = random
-        .iter()
-        .chain(&greedy)
-        .flat_map(|e| transitions(e, plan.costs))
-        .collect();
-    fit(
-        &mut trainer,
-        &both,
-        plan.final_steps,
-        &mut rng,
-        &mut curve,
-        "training on both sets",
-    )?;
-    wall_s[3] = clock.elapsed().as_secs_f64();
+    let validation = validate(task, plan, &trainer.online)?;
+    wall_s[2] += clock.elapsed().as_secs_f64();
+    let (network, chosen) = match validation {
+        Some(success) => {
+            candidates.push((success, trainer.online.clone()));
+            best_of(candidates)
+        }
+        None => (trainer.online, None),
+    };
 
-    let model = export(out, &plan.name, &trainer.online, &metadata, &both)?;
+    let all: Vec<Episode> = random.iter().chain(&greedy).cloned().collect();
+    let data = TrainingData::new(&all, None);
+    let both = data.transitions(plan.costs);
+    let model = export(out, &plan.name, &network, &metadata, &both)?;
     plot_curve(out, &plan.name, &curve, plan.initial_steps)?;
     let report = TrainingReport {
         random_success: success_rate(&random),
-        greedy_success: success_rate(&greedy),
-        transitions: (random_set.len(), both.len()),
+        greedy_success,
+        validation_success: validation,
+        chosen,
+        transitions: (random_data.original_transitions(plan.costs), both.len()),
         episodes: (random.len(), greedy.len()),
+        reused,
         wall_s,
         curve,
         model,
     };
-    Ok((trainer.online, report))
+    Ok((network, report))
+}
+
+/// Episodes on `seeds` greedy in `network`, with the plan's exploration.
+fn greedy_episodes(
+    task: &Task,
+    plan: &TrainingPlan,
+    network: &QNetwork,
+    seeds: &[u64],
+    label: &str,
+) -> Result<Vec<Episode>, TrainingError> {
+    let spec = ChooserSpec::Greedy {
+        network,
+        epsilon: plan.greedy_epsilon,
+        seed: plan.seed,
+    };
+    Ok(run_episodes(
+        task,
+        &plan.runner,
+        seeds,
+        spec,
+        plan.threads,
+        label,
+    )?)
+}
+
+/// The success rate of the final network on the plan's validation episodes (training seeds
+/// of their own, never the evaluation's), if it has any.
+fn validate(
+    task: &Task,
+    plan: &TrainingPlan,
+    network: &QNetwork,
+) -> Result<Option<f64>, TrainingError> {
+    if plan.validation_episodes == 0 {
+        return Ok(None);
+    }
+    let seeds = training_seeds(plan.seed, VALIDATION_SEED_STREAM, plan.validation_episodes);
+    let episodes = greedy_episodes(task, plan, network, &seeds, "validating the final network")?;
+    Ok(Some(success_rate(&episodes)))
+}
+
+/// The network of the highest success rate (the later of equals), and its index among the
+/// candidates: the networks of each greedy round, then the final one.
+fn best_of(candidates: Vec<(f64, QNetwork)>) -> (QNetwork, Option<usize>) {
+    let mut best: Option<(usize, f64, QNetwork)> = None;
+    for (i, (success, network)) in candidates.into_iter().enumerate() {
+        if best.as_ref().is_none_or(|(_, s, _)| success >= *s) {
+            best = Some((i, success, network));
+        }
+    }
+    let (index, _, network) = best.expect("the final network is always a candidate");
+    (network, Some(index))
+}
+
+/// The episodes trained on: as they ran, and in the other component order if mirrored.
+struct TrainingData {
+    episodes: Vec<Episode>,
+    originals: usize,
+}
+
+impl TrainingData {
+    fn new(episodes: &[Episode], mirror: Option<ComponentShape>) -> Self {
+        let mut all = episodes.to_vec();
+        if let Some(shape) = mirror {
+            all.extend(episodes.iter().map(|e| shape.reversed(e)));
+        }
+        Self {
+            episodes: all,
+            originals: episodes.len(),
+        }
+    }
+
+    fn transitions(&self, costs: Costs) -> Vec<Transition<'_>> {
+        self.episodes
+            .iter()
+            .flat_map(|e| transitions(e, costs))
+            .collect()
+    }
+
+    fn original_transitions(&self, costs: Costs) -> usize {
+        self.episodes[..self.originals]
+            .iter()
+            .map(|e| transitions(e, costs).count())
+            .sum()
+    }
+}
+
+/// The component symmetry to train with, if the plan asks for it and the observation has
+/// more than one component.
+fn mirror_shape(plan: &TrainingPlan, runner: &EpisodeRunner) -> Option<ComponentShape> {
+    let layout = runner.layout();
+    let partial = plan.observability == Observability::Partial;
+    (plan.mirror_components && partial && layout.n_components > 1).then(|| ComponentShape {
+        n_components: layout.n_components,
+        per_component: layout.per_component(),
+        targets_per_component: runner.n_controllers() / layout.n_components,
+    })
+}
+
+/// The seeds of each greedy round: the plan's greedy episodes, numbered on after the
+/// `earlier` greedy episodes a reused folder holds. No new episodes is one round of training.
+fn greedy_rounds(plan: &TrainingPlan, earlier: usize) -> Vec<Vec<u64>> {
+    let count = earlier + plan.greedy_episodes;
+    let seeds = training_seeds(plan.seed, Stage::GREEDY.seed_stream, count);
+    split_rounds(&seeds[earlier..], plan.greedy_rounds)
+}
+
+/// `seeds` in `rounds` consecutive chunks of nearly equal size (at least one round, none
+/// empty unless there are no seeds).
+fn split_rounds(seeds: &[u64], rounds: usize) -> Vec<Vec<u64>> {
+    let rounds = rounds.clamp(1, seeds.len().max(1));
+    let (base, extra) = (seeds.len() / rounds, seeds.len() % rounds);
+    let mut chunks = Vec::with_capacity(rounds);
+    let mut start = 0;
+    for round in 0..rounds {
+        let len = base + usize::from(round < extra);
+        chunks.push(seeds[start..start + len].to_vec());
+        start += len;
+    }
+    chunks
+}
+
+/// Gradient steps after round `round` of `rounds`: `total` shared out, the remainder first.
+fn round_steps(total: u32, rounds: usize, round: usize) -> u32 {
+    let rounds = rounds.max(1) as u32;
+    total / rounds + u32::from((round as u32) < total % rounds)
 }
 
 /// The metadata of a policy for `task` as `runner` observes it.
@@ -258,6 +452,11 @@ struct Stage {
 }
 
 impl Stage {
+    /// The stage's file in an output folder.
+    fn file(&self) -> String {
+        format!("{}.episodes", self.name)
+    }
+
     const RANDOM: Self = Self {
         name: "random",
         seed_stream: 1,
@@ -312,7 +511,8 @@ fn load(
     Ok(rollouts.episodes)
 }
 
-/// `steps` gradient steps on batches drawn from `set`, recording the curve.
+/// `steps` gradient steps on batches drawn from `set`, recording the curve; stops with an
+/// error once the loss shows divergence.
 fn fit(
     trainer: &mut Trainer,
     set: &[Transition],
@@ -320,6 +520,7 @@ fn fit(
     rng: &mut ChaCha8Rng,
     curve: &mut Vec<(f64, f64)>,
     label: &str,
+    loss_bound: f64,
 ) -> Result<(), TrainingError> {
     if set.is_empty() {
         return Ok(());
@@ -330,12 +531,8 @@ fn fit(
         let batch = sample(set, trainer.batch(), rng);
         window += trainer.step(&batch) as f64;
         if k % CURVE_WINDOW == 0 {
-            if !trainer.online.is_finite() {
-                return Err(TrainingError::Diverged {
-                    steps: trainer.steps(),
-                });
-            }
             let mean = window / CURVE_WINDOW as f64;
+            check_converging(trainer, mean, loss_bound)?;
             curve.push((trainer.steps() as f64, mean));
             progress.show(k as usize, &format!("TD loss {mean:.4}"));
             window = 0.0;
@@ -343,6 +540,29 @@ fn fit(
     }
     let last = curve.last().map_or(f64::NAN, |p| p.1);
     progress.finish(steps as usize, &format!("TD loss {last:.4}"));
+    Ok(())
+}
+
+/// The largest mean TD loss values within their bounds allow. With rewards of −1 per action,
+/// γ < 1 and a failure penalty P, every value lies in [−(1/(1−γ) + P), 0], and so does every
+/// target; a mean TD error beyond twice that span, as the loss of `dqn` counts it, means
+/// the values themselves have run away.
+pub fn loss_bound(dqn: &DqnSettings, costs: Costs) -> f64 {
+    let span = 1.0 / (1.0 - f64::from(dqn.gamma)) + f64::from(costs.failure_penalty);
+    f64::from(crate::dqn::huber(2.0 * span as f32, dqn.huber_delta))
+}
+
+/// Fails if the parameters are no longer finite, or the mean TD loss is beyond `bound`.
+fn check_converging(trainer: &Trainer, mean_loss: f64, bound: f64) -> Result<(), TrainingError> {
+    let steps = trainer.steps();
+    if !trainer.online.is_finite() {
+        let what = "a parameter is no longer finite".to_string();
+        return Err(TrainingError::Diverged { steps, what });
+    }
+    if !(mean_loss <= bound) {
+        let what = format!("mean TD loss {mean_loss:.1} is beyond {bound:.1} (see loss_bound)");
+        return Err(TrainingError::Diverged { steps, what });
+    }
     Ok(())
 }
 
@@ -382,7 +602,7 @@ fn plot_curve(
     let chart = Chart {
         title: format!("{name}: TD loss"),
         x_label: "gradient step".into(),
-        y_label: format!("Huber TD loss, mean of {CURVE_WINDOW} steps"),
+        y_label: format!("TD loss, mean of {CURVE_WINDOW} steps"),
         x_scale: Scale::Linear,
         y_scale: Scale::Log,
         series: vec![
@@ -398,6 +618,33 @@ fn plot_curve(
     };
     let path = out.join(format!("{name}.training.png"));
     chart.save(&path).map_err(|e| write_error(&path, e))
+}
+
+/// Where reused rollouts came from, for the report: their wall time is not in this run's.
+fn reuse_note(plan: &TrainingPlan, report: &TrainingReport) -> String {
+    let Some(dir) = &plan.reuse else {
+        return String::new();
+    };
+    let (random, greedy) = report.reused;
+    format!(
+        " Reused from `{}`: {random} random and {greedy} greedy episodes, whose rollout time \
+         is that run's, not in the table below.",
+        dir.display()
+    )
+}
+
+/// The validation's result and choice, for the report.
+fn validation_note(report: &TrainingReport) -> String {
+    let (Some(success), Some(chosen)) = (report.validation_success, report.chosen) else {
+        return String::new();
+    };
+    let rounds = report.greedy_success.len();
+    let which = if chosen >= rounds {
+        "the final network".to_string()
+    } else {
+        format!("the network of round {}", chosen + 1)
+    };
+    format!("; final network {:.1}%; exported: {which}", 100.0 * success)
 }
 
 /// The run as Markdown: settings, outcome, wall times and the loss at the end of each stage.
@@ -424,24 +671,27 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
     let penalty = format!("{}{timeouts}", plan.costs.failure_penalty);
     format!(
         "# Training `{name}`\n\n\
-         Task file `{task}`, observability {obs:?}, seed {seed}.\n\n\
+         Task file `{task}`, observability {obs:?}, seed {seed}.{reuse}\n\n\
          | setting | value |\n|---|---|\n\
-         | random episodes | {re} |\n| greedy episodes (ε = {eps}) | {ge} |\n\
+         | random episodes | {re} |\n| greedy episodes (ε = {eps}) | {ge} in {rounds} round(s) |\n\
+         | components mirrored | {mirror} |\n\
          | gradient steps (first, final) | {is}, {fs} |\n| batch | {batch} |\n\
          | γ | {gamma} |\n| Adam learning rate | {lr:e} |\n| L2 (coupled) | {l2} |\n\
          | target network copy every | {target} steps |\n| failure penalty | {penalty} |\n\
+         | Monte-Carlo mix β | {beta} |\n\
          | particles in training | {particles} |\n| rollout threads | {threads} |\n\n\
          | stage | wall time (s) | result |\n|---|---|---|\n\
          | random episodes | {random_s:.0} | success {rs:.1}% |\n\
          | first training | {first_s:.0} | TD loss {l0} → {l1} |\n\
-         | greedy episodes | {greedy_s:.0} | success {gs:.1}% |\n\
-         | final training | {final_s:.0} | TD loss → {l2_loss} |\n\
+         | greedy episodes | {greedy_s:.0} | success by round {gs}{validation} |\n\
+         | training after the rounds | {final_s:.0} | TD loss → {l2_loss} |\n\
          | **total** | **{total_s:.0}** | {tr} + {tg} transitions |\n\n\
          ![training curve]({name}.training.png)\n",
         name = plan.name,
         task = task_file.display(),
         obs = plan.observability,
         seed = plan.seed,
+        reuse = reuse_note(plan, report),
         re = report.episodes.0,
         ge = report.episodes.1,
         eps = plan.greedy_epsilon,
@@ -452,15 +702,78 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         lr = plan.dqn.adam.learning_rate,
         l2 = plan.dqn.adam.l2,
         target = plan.dqn.target_update_steps,
+        beta = plan.dqn.monte_carlo_mix,
         penalty = penalty,
         particles = plan.runner.estimator.particles,
         threads = plan.threads,
         rs = 100.0 * report.random_success,
-        gs = 100.0 * report.greedy_success,
+        gs = report
+            .greedy_success
+            .iter()
+            .map(|s| format!("{:.1}%", 100.0 * s))
+            .collect::<Vec<_>>()
+            .join(", "),
+        rounds = report.greedy_success.len(),
+        validation = validation_note(report),
+        mirror = plan.mirror_components,
         l0 = first_loss,
         l1 = loss_at(plan.initial_steps as f64),
         l2_loss = loss_at(f64::INFINITY),
         tr = report.transitions.0,
         tg = report.transitions.1 - report.transitions.0,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounds_share_the_seeds_in_order_and_nearly_equally() {
+        let seeds: Vec<u64> = (0..10).collect();
+        let rounds = split_rounds(&seeds, 3);
+        assert_eq!(rounds, vec![vec![0, 1, 2, 3], vec![4, 5, 6], vec![7, 8, 9]]);
+        assert_eq!(split_rounds(&seeds, 1), vec![seeds.clone()]);
+        // More rounds than seeds: one seed each.
+        assert_eq!(split_rounds(&seeds[..2], 5), vec![vec![0], vec![1]]);
+        assert_eq!(split_rounds(&[], 4), vec![Vec::<u64>::new()]);
+    }
+
+    #[test]
+    fn the_best_candidate_is_exported_and_the_later_of_equals() {
+        let net = |seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            QNetwork::new(Architecture::paper(3, 2), &mut rng)
+        };
+        let (chosen, index) = best_of(vec![(0.2, net(1)), (0.5, net(2)), (0.5, net(3))]);
+        assert_eq!(index, Some(2));
+        assert_eq!(
+            chosen.q_values_one(&[0.1, 0.2, 0.3]),
+            net(3).q_values_one(&[0.1, 0.2, 0.3])
+        );
+        assert_eq!(best_of(vec![(0.9, net(1)), (0.1, net(2))]).1, Some(0));
+    }
+
+    #[test]
+    fn rounds_share_the_gradient_steps_exactly() {
+        let steps: Vec<u32> = (0..3).map(|r| round_steps(10_001, 3, r)).collect();
+        assert_eq!(steps, vec![3_334, 3_334, 3_333]);
+        assert_eq!(steps.iter().sum::<u32>(), 10_001);
+        assert_eq!(round_steps(500, 1, 0), 500);
+    }
+
+    #[test]
+    fn the_loss_bound_is_the_loss_of_twice_the_span_of_the_values() {
+        let costs = Costs {
+            failure_penalty: 50.0,
+            timeout_is_failure: false,
+            gamma: 0.98,
+        };
+        // 1 / (1 − 0.98) = 50 actions, plus the penalty of 50: an error of 200, squared by
+        // default, linear beyond δ = 1.
+        let mut dqn = DqnSettings::default();
+        assert!((loss_bound(&dqn, costs) - 20_000.0).abs() < 1e-1);
+        dqn.huber_delta = 1.0;
+        assert!((loss_bound(&dqn, costs) - 199.5).abs() < 1e-3);
+    }
 }

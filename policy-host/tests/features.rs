@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use model::task::Task;
-use policy_host::features::{FeatureError, FeatureLayout, LOG_VARIANCE_CENTRE, LOG_VARIANCE_SCALE};
+use policy_host::features::{
+    FEATURE_LIMIT, FeatureError, FeatureLayout, LOG_VARIANCE_CENTRE, LOG_VARIANCE_SCALE,
+};
 use shm_types::{Belief, MessageKind, MsgHeader};
 
 fn cube_task() -> Task {
@@ -66,6 +68,29 @@ fn components_are_written_in_the_documented_layout() {
     assert!(first[14..21].iter().all(|v| v.abs() < 1e-6));
     assert!((first[22] - log_feature(4e-4)).abs() < 1e-6);
     assert!((first[26] - log_feature(0.04)).abs() < 1e-6);
+}
+
+#[test]
+fn a_mode_that_left_the_scene_is_clamped_to_the_feature_limit() {
+    let layout = FeatureLayout::of(&cube_task(), 7, 2);
+    let mut fallen = belief();
+    // Particles of a cube pushed off the table, 28 m below it (seen in rollouts), with a
+    // spread no estimator should report.
+    fallen.components[1].position_m[2] = -28.0;
+    fallen.components[1].var_position_m2[2] = 1e20;
+    let mut out = vec![f32::NAN; layout.belief_len()];
+    layout.write_belief(&fallen, &mut out).unwrap();
+    let second = &out[27..];
+    assert_eq!(second[8 + 2], -FEATURE_LIMIT, "the fallen mode's height");
+    assert_eq!(second[14 + 7 + 2], FEATURE_LIMIT, "its height variance");
+    // The rest of the belief is as it was.
+    let mut plain = vec![f32::NAN; layout.belief_len()];
+    layout.write_belief(&belief(), &mut plain).unwrap();
+    assert_eq!(out[..27], plain[..27]);
+    let mut point = vec![f32::NAN; layout.point_len()];
+    let far = nalgebra::Isometry3::translation(0.6, 0.12, -28.0);
+    layout.write_point(&[0.0; 7], &far, &mut point);
+    assert_eq!(point[7 + 2], -FEATURE_LIMIT);
 }
 
 #[test]

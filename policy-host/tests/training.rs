@@ -103,6 +103,14 @@ fn failures_cost_more_and_only_real_ends_are_terminal() {
             Outcome::Timeout => assert!(!last.terminal && last.reward == -1.0),
             _ => assert!(last.terminal && last.reward == -51.0),
         }
+        // Each return is its reward plus γ times the next one's; the last one's tail is 0 at a
+        // real end and the value of never succeeding after a timeout.
+        for pair in all.windows(2) {
+            let expected = pair[0].reward + 0.98 * pair[1].return_to_go;
+            assert!((pair[0].return_to_go - expected).abs() < 1e-4);
+        }
+        let tail = if last.terminal { 0.0 } else { -50.0 };
+        assert!((last.return_to_go - (last.reward + 0.98 * tail)).abs() < 1e-3);
         let strict: Vec<Transition> = transitions(episode, costs(50.0, true)).collect();
         let last = strict.last().unwrap();
         match episode.outcome {
@@ -116,6 +124,7 @@ fn costs(failure_penalty: f32, timeout_is_failure: bool) -> Costs {
     Costs {
         failure_penalty,
         timeout_is_failure,
+        gamma: 0.98,
     }
 }
 

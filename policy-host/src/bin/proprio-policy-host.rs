@@ -34,6 +34,8 @@ fn run(cli: HostCli) -> Result<(), String> {
         period_ns: cli.period_ns,
         max_choices: cli.max_choices,
         output_dir: cli.output_dir.clone(),
+        epsilon: cli.epsilon,
+        seed: cli.seed,
     };
     let mut host = PolicyHost::new(policy, layout, ports, params);
     let _watchdog = ipc::systemd::announce_ready("proprio-policy-host", &host.heartbeat());

@@ -20,7 +20,9 @@ options:
   --particles N              the estimator's particles [300]
   --encoder-sigma-scale X    multiply the task's encoder sigma (2 for the paper's 2 sigma_nom) [1]
   --threads N                worker threads [2]
-  --seed N                   seed of the random method [1]
+  --seed N                   seed of the random method and of the policies' exploration [1]
+  --epsilon X                the policies' exploration: a random controller with probability
+                             X at each decision; 0 is greedy [0]
   --out FILE                 write the table here as well as to standard output";
 
 /// What the command line says.
@@ -52,6 +54,7 @@ impl EvalCli {
                 "--encoder-sigma-scale",
                 "--threads",
                 "--seed",
+                "--epsilon",
                 "--out",
             ],
             USAGE,
@@ -74,7 +77,11 @@ impl EvalCli {
             particles: flags.get("--particles", 300)?,
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,
+            epsilon: flags.get("--epsilon", 0.0)?,
         };
+        if !(0.0..=1.0).contains(&plan.epsilon) {
+            return Err(format!("--epsilon: {} is not in [0, 1]", plan.epsilon));
+        }
         let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
         if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {
             return Err("--encoder-sigma-scale must be a positive number".into());

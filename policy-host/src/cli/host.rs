@@ -17,7 +17,10 @@ options:
   --prefix NAME          service name prefix [proprio]
   --period-s X           time between decisions [0.5]
   --choices N            stop after N choices [run until SIGINT/SIGTERM]
-  --output-dir DIR       folder for the inference-latency histogram [.]";
+  --output-dir DIR       folder for the inference-latency histogram [.]
+  --epsilon X            exploration: a random controller with probability X at a decision,
+                         as the shipped models were evaluated (policy-host/models/README.md) [0]
+  --seed N               seed of the exploration [1]";
 
 /// What the command line says.
 #[derive(Clone, Debug, PartialEq)]
@@ -34,6 +37,10 @@ pub struct HostCli {
     pub max_choices: Option<u64>,
     /// Folder for the histogram.
     pub output_dir: PathBuf,
+    /// Exploration ε.
+    pub epsilon: f64,
+    /// Seed of the exploration.
+    pub seed: u64,
 }
 
 impl HostCli {
@@ -48,6 +55,8 @@ impl HostCli {
                 "--period-s",
                 "--choices",
                 "--output-dir",
+                "--epsilon",
+                "--seed",
             ],
             USAGE,
         )?;
@@ -60,6 +69,10 @@ impl HostCli {
             .unwrap_or(shm_types::DEFAULT_PREFIX)
             .to_string();
         shm_types::validate_prefix(&prefix).map_err(|e| format!("--prefix: {e}"))?;
+        let epsilon: f64 = flags.get("--epsilon", 0.0)?;
+        if !(0.0..=1.0).contains(&epsilon) {
+            return Err(format!("--epsilon: {epsilon} is not in [0, 1]"));
+        }
         Ok(Self {
             task: flags.required_path("--task")?,
             policy: flags.required_path("--policy")?,
@@ -67,6 +80,8 @@ impl HostCli {
             period_ns: (period_s * 1e9).round() as u64,
             max_choices: flags.optional("--choices")?,
             output_dir: flags.get("--output-dir", PathBuf::from("."))?,
+            epsilon,
+            seed: flags.get("--seed", 1)?,
         })
     }
 }

@@ -20,7 +20,14 @@ options:
   --name NAME                policy name [the task's name]
   --observability MODE       partial (the proposed method) or full (for DQN+MLE) [partial]
   --random-episodes N        episodes with random choices [400]
-  --greedy-episodes N        episodes greedy in the first network [200]
+  --greedy-episodes N        episodes greedy in the network under training, all rounds [200]
+  --greedy-rounds N          rounds of greedy episodes, each followed by training on all
+                             data so far; 1 is the paper's scheme [1]
+  --validation-episodes N    measure the final network on N episodes of training seeds and
+                             export the best of it and the rounds' networks; 0 exports the
+                             final network [0]
+  --mirror-components BOOL   also train on each belief episode with its two components
+                             swapped (the task does not depend on their order) [false]
   --epsilon X                exploration in the greedy episodes [0.1]
   --initial-steps N          gradient steps on the random episodes [20000]
   --final-steps N            further gradient steps on both sets [20000]
@@ -29,9 +36,16 @@ options:
   --seed N                   seed of everything [1]
   --learning-rate X          Adam's learning rate [1e-4]
   --l2 X                     L2 kernel regularisation, coupled into the gradient [0.01]
+  --target-update N          gradient steps between copies into the target network [500]
+  --huber-delta X            TD errors beyond this count linearly in the loss; inf is the
+                             squared error [inf]
+  --monte-carlo-mix X        weight β of each step's own discounted return in the target,
+                             y = (1 − β) y_double-Q + β G; 0 is plain double Q-learning [0]
   --failure-penalty X        extra cost of a failure, in actions [50]
   --timeout-is-failure BOOL  a timeout ends the episode as a failure (terminal, penalised) [false]
-  --reuse DIR                train on the rollouts a run saved in DIR instead of generating them";
+  --reuse DIR                start from the rollouts a run saved in DIR: its random episodes
+                             replace the random stage, its greedy episodes join the greedy
+                             data, the rounds add --greedy-episodes more (0: only retrain)";
 
 /// What the command line says.
 pub struct TrainCli {
@@ -67,6 +81,12 @@ impl TrainCli {
                 "--observability",
                 "--random-episodes",
                 "--greedy-episodes",
+                "--greedy-rounds",
+                "--mirror-components",
+                "--validation-episodes",
+                "--target-update",
+                "--monte-carlo-mix",
+                "--huber-delta",
                 "--epsilon",
                 "--initial-steps",
                 "--final-steps",
@@ -85,10 +105,25 @@ impl TrainCli {
         let mut dqn = DqnSettings::default();
         dqn.adam.learning_rate = flags.get("--learning-rate", dqn.adam.learning_rate)?;
         dqn.adam.l2 = flags.get("--l2", dqn.adam.l2)?;
+        dqn.target_update_steps = flags.get("--target-update", dqn.target_update_steps)?;
+        dqn.monte_carlo_mix = flags.get("--monte-carlo-mix", dqn.monte_carlo_mix)?;
+        dqn.huber_delta = flags.get("--huber-delta", dqn.huber_delta)?;
+        if !(dqn.huber_delta > 0.0) {
+            return Err(format!("--huber-delta: {} is not > 0", dqn.huber_delta));
+        }
+        if !(0.0..=1.0).contains(&dqn.monte_carlo_mix) {
+            return Err(format!(
+                "--monte-carlo-mix: {} is not in [0, 1]",
+                dqn.monte_carlo_mix
+            ));
+        }
         let plan = TrainingPlan {
             name: String::new(),
             random_episodes: flags.get("--random-episodes", 400)?,
             greedy_episodes: flags.get("--greedy-episodes", 200)?,
+            greedy_rounds: flags.get("--greedy-rounds", 1)?,
+            mirror_components: flags.get("--mirror-components", false)?,
+            validation_episodes: flags.get("--validation-episodes", 0)?,
             greedy_epsilon: flags.get("--epsilon", 0.1)?,
             initial_steps: flags.get("--initial-steps", 20_000)?,
             final_steps: flags.get("--final-steps", 20_000)?,
@@ -107,6 +142,7 @@ impl TrainCli {
             costs: crate::dataset::Costs {
                 failure_penalty: flags.get("--failure-penalty", crate::train::FAILURE_PENALTY)?,
                 timeout_is_failure: flags.get("--timeout-is-failure", false)?,
+                gamma: dqn.gamma,
             },
             reuse: flags.optional("--reuse")?,
         };
@@ -118,6 +154,9 @@ impl TrainCli {
         }
         if plan.runner.estimator.particles < 2 || plan.threads == 0 {
             return Err("--particles must be at least 2 and --threads at least 1".into());
+        }
+        if plan.greedy_rounds == 0 || plan.dqn.target_update_steps == 0 {
+            return Err("--greedy-rounds and --target-update must be at least 1".into());
         }
         Ok(Self {
             task: flags.required_path("--task")?,

@@ -2,7 +2,8 @@
 //! switching baseline and its first data set), greedily by a network under training (with an
 //! ε of exploration), or by a deployed policy under tract.
 
-use rand::{Rng, RngExt};
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use crate::network::QNetwork;
 use crate::policy::{Policy, PolicyError};
@@ -59,27 +60,40 @@ impl<'a, R: Rng> GreedyChooser<'a, R> {
 
 impl<R: Rng> Chooser for GreedyChooser<'_, R> {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
-        if self.epsilon > 0.0 && self.rng.random::<f64>() < self.epsilon {
-            return Ok(self.rng.random_range(0..decision.n_controllers));
-        }
-        Ok(argmax(&self.network.q_values_one(decision.features)))
+        let q = self.network.q_values_one(decision.features);
+        Ok(explore(&q, self.epsilon, &mut self.rng))
     }
 }
 
-/// A deployed policy: tract on the exported model.
+/// A deployed policy: tract on the exported model, greedy in its Q-values or, with an
+/// exploration ε, ε-greedy (see [`explore`]).
 pub struct PolicyChooser {
     policy: Policy,
     q: Vec<f32>,
+    epsilon: f64,
+    rng: ChaCha8Rng,
 }
 
 impl PolicyChooser {
-    /// Chooses with `policy`.
+    /// Chooses greedily with `policy`.
     pub fn new(policy: Policy) -> Self {
+        Self::with_exploration(policy, 0.0, ChaCha8Rng::seed_from_u64(0))
+    }
+
+    /// Chooses with `policy`, a random controller with probability `epsilon` drawn from `rng`.
+    pub fn with_exploration(policy: Policy, epsilon: f64, rng: ChaCha8Rng) -> Self {
         let n = policy.metadata().n_controllers;
         Self {
             policy,
             q: vec![0.0; n],
+            epsilon,
+            rng,
         }
+    }
+
+    /// Draws the exploration from `rng` from now on (a new episode's stream).
+    pub fn reseed(&mut self, rng: ChaCha8Rng) {
+        self.rng = rng;
     }
 
     /// The Q-values of the last choice.
@@ -91,8 +105,25 @@ impl PolicyChooser {
 impl Chooser for PolicyChooser {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
         self.policy.q_values(decision.features, &mut self.q)?;
-        Ok(argmax(&self.q))
+        Ok(explore(&self.q, self.epsilon, &mut self.rng))
     }
+}
+
+/// The exploration ε the shipped models were evaluated with (`policy-host/models/*.eval.md`),
+/// and the main job's default.
+pub const SHIPPED_EPSILON: f64 = 0.1;
+
+/// The ε-greedy choice on `q`: with probability `epsilon` a uniformly random controller, else
+/// the argmax. ε = 0 is the greedy policy. A small ε is how DQN policies are commonly run
+/// (Mnih et al. 2015 evaluate with ε = 0.05), and here it is more than a convention: the
+/// compressed belief does not tell apart every state the filter's particles do, and a
+/// deterministic choice on such features can repeat one controller whose target is already
+/// reached until the episode times out, where a random action now and then moves on.
+pub fn explore(q: &[f32], epsilon: f64, rng: &mut impl Rng) -> usize {
+    if epsilon > 0.0 && rng.random::<f64>() < epsilon {
+        return rng.random_range(0..q.len());
+    }
+    argmax(q)
 }
 
 /// The index of the largest value (the first of equals).
@@ -104,4 +135,26 @@ pub fn argmax(values: &[f32]) -> usize {
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exploration_picks_the_argmax_except_for_a_fraction_epsilon_of_decisions() {
+        let q = [0.0, -1.0, 3.0, -2.0];
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        assert!((0..1000).all(|_| explore(&q, 0.0, &mut rng) == 2));
+        let others = (0..10_000)
+            .filter(|_| explore(&q, 0.1, &mut rng) != 2)
+            .count();
+        // A random pick is another controller 3 times in 4: 7.5% expected.
+        assert!((600..900).contains(&others), "{others} of 10,000");
+        let mut seen = [0usize; 4];
+        for _ in 0..4000 {
+            seen[explore(&q, 1.0, &mut rng)] += 1;
+        }
+        assert!(seen.iter().all(|n| (800..1200).contains(n)), "{seen:?}");
+    }
 }
