@@ -559,7 +559,7 @@ fn check_converging(trainer: &Trainer, mean_loss: f64, bound: f64) -> Result<(),
         let what = "a parameter is no longer finite".to_string();
         return Err(TrainingError::Diverged { steps, what });
     }
-    if !(mean_loss <= bound) {
+    if mean_loss.is_nan() || mean_loss > bound {
         let what = format!("mean TD loss {mean_loss:.1} is beyond {bound:.1} (see loss_bound)");
         return Err(TrainingError::Diverged { steps, what });
     }

@@ -108,7 +108,7 @@ impl TrainCli {
         dqn.target_update_steps = flags.get("--target-update", dqn.target_update_steps)?;
         dqn.monte_carlo_mix = flags.get("--monte-carlo-mix", dqn.monte_carlo_mix)?;
         dqn.huber_delta = flags.get("--huber-delta", dqn.huber_delta)?;
-        if !(dqn.huber_delta > 0.0) {
+        if dqn.huber_delta.is_nan() || dqn.huber_delta <= 0.0 {
             return Err(format!("--huber-delta: {} is not > 0", dqn.huber_delta));
         }
         if !(0.0..=1.0).contains(&dqn.monte_carlo_mix) {
