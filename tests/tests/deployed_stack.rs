@@ -35,15 +35,23 @@ fn rooted(root: &Path, text: &str) -> String {
 }
 
 /// The installed configuration as an operator would adapt it to this host: its paths under the
-/// root, the service prefix this test's own.
+/// root, the service prefix this test's own, and the estimator's particles at the 150 its
+/// comment says a 2-core host keeps up with under contact (the paper's 300 fall behind here
+/// once the policy drives into contact, and the stale beliefs would be the host's, not the
+/// restart's).
 fn adapt_configuration(root: &Path, prefix: &str) {
     let file = root.join("etc/proprio/proprio.toml");
     let text = std::fs::read_to_string(&file).unwrap();
-    let text =
-        rooted(root, &text).replace("prefix = \"proprio\"", &format!("prefix = \"{prefix}\""));
+    let text = rooted(root, &text)
+        .replace("prefix = \"proprio\"", &format!("prefix = \"{prefix}\""))
+        .replace("particles = 300", "particles = 150");
     assert!(
         text.contains(prefix),
         "the installed configuration names a prefix"
+    );
+    assert!(
+        text.contains("particles = 150"),
+        "the installed configuration sets the estimator's particles"
     );
     std::fs::write(&file, text).unwrap();
 }
