@@ -4,8 +4,7 @@
 //! y = r + γ (1 − terminal) Q_target(s′, argmaxₐ Q_online(s′, a)),
 //!
 //! and the online network descends the loss of Q_online(s, a) − y: squared, or Huber's with a
-//! finite δ. The target network
-//! copies the online one every `target_update_steps` steps.
+//! finite δ. The target network copies the online one every `target_update_steps` steps.
 //!
 //! Optionally the target mixes in the step's own Monte-Carlo return G (mixed Monte-Carlo
 //! targets, Ostrovski et al. 2017): y = (1 − β) y + β G. G is the value of the policy that
