@@ -329,22 +329,23 @@ impl Cycle {
     }
 
     /// The impedance torque of the low-passed tracking error must stay within the load limit.
+    /// Every joint's filter advances each cycle, whichever joint trips.
     fn load_check(
         &mut self,
         reference: &Reference,
         q_measured: &JointVector,
     ) -> Result<(), Fallback> {
+        let dof = self.robot.dof();
         let gain = self.params.load_filter_gain;
-        for i in 0..self.robot.dof() {
-            let error_rad = reference.q_rad[i] - q_measured[i];
-            let filtered = &mut self.tracking_error_filtered_rad[i];
-            *filtered += gain * (error_rad - *filtered);
-            let torque = self.params.stiffness[i] * *filtered;
-            if torque.abs() > self.params.load_limit_nm[i] {
-                return Err(Fallback::LoadLimit { joint: i as u32 });
-            }
+        let error_rad = reference.q_rad - q_measured;
+        let filtered = &mut self.tracking_error_filtered_rad;
+        *filtered += gain * (error_rad - *filtered);
+        match (0..dof).find(|&i| {
+            (self.params.stiffness[i] * filtered[i]).abs() > self.params.load_limit_nm[i]
+        }) {
+            Some(i) => Err(Fallback::LoadLimit { joint: i as u32 }),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     /// The Cartesian controller the latest belief and choice select, or why there is none.

@@ -77,11 +77,8 @@ impl EvalCli {
             particles: flags.get("--particles", 300)?,
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,
-            epsilon: flags.get("--epsilon", 0.0)?,
+            epsilon: flags.fraction("--epsilon", 0.0)?,
         };
-        if !(0.0..=1.0).contains(&plan.epsilon) {
-            return Err(format!("--epsilon: {} is not in [0, 1]", plan.epsilon));
-        }
         let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
         if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {
             return Err("--encoder-sigma-scale must be a positive number".into());

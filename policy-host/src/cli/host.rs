@@ -69,10 +69,7 @@ impl HostCli {
             .unwrap_or(shm_types::DEFAULT_PREFIX)
             .to_string();
         shm_types::validate_prefix(&prefix).map_err(|e| format!("--prefix: {e}"))?;
-        let epsilon: f64 = flags.get("--epsilon", 0.0)?;
-        if !(0.0..=1.0).contains(&epsilon) {
-            return Err(format!("--epsilon: {epsilon} is not in [0, 1]"));
-        }
+        let epsilon: f64 = flags.fraction("--epsilon", 0.0)?;
         Ok(Self {
             task: flags.required_path("--task")?,
             policy: flags.required_path("--policy")?,

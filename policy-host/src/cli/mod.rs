@@ -90,6 +90,18 @@ impl Flags {
         })
     }
 
+    /// The value of `flag` as a fraction in [0, 1], or `default` if it is absent.
+    pub fn fraction<T>(&self, flag: &str, default: T) -> Result<T, String>
+    where
+        T: FromStr + PartialOrd + From<u8> + std::fmt::Display,
+    {
+        let value = self.get(flag, default)?;
+        if !(T::from(0u8)..=T::from(1u8)).contains(&value) {
+            return Err(format!("{flag}: {value} is not in [0, 1]"));
+        }
+        Ok(value)
+    }
+
     /// A path that must be given.
     pub fn required_path(&self, flag: &str) -> Result<PathBuf, String> {
         self.text(flag)

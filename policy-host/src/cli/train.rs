@@ -106,16 +106,10 @@ impl TrainCli {
         dqn.adam.learning_rate = flags.get("--learning-rate", dqn.adam.learning_rate)?;
         dqn.adam.l2 = flags.get("--l2", dqn.adam.l2)?;
         dqn.target_update_steps = flags.get("--target-update", dqn.target_update_steps)?;
-        dqn.monte_carlo_mix = flags.get("--monte-carlo-mix", dqn.monte_carlo_mix)?;
+        dqn.monte_carlo_mix = flags.fraction("--monte-carlo-mix", dqn.monte_carlo_mix)?;
         dqn.huber_delta = flags.get("--huber-delta", dqn.huber_delta)?;
         if dqn.huber_delta.is_nan() || dqn.huber_delta <= 0.0 {
             return Err(format!("--huber-delta: {} is not > 0", dqn.huber_delta));
-        }
-        if !(0.0..=1.0).contains(&dqn.monte_carlo_mix) {
-            return Err(format!(
-                "--monte-carlo-mix: {} is not in [0, 1]",
-                dqn.monte_carlo_mix
-            ));
         }
         let plan = TrainingPlan {
             name: String::new(),
@@ -124,7 +118,7 @@ impl TrainCli {
             greedy_rounds: flags.get("--greedy-rounds", 1)?,
             mirror_components: flags.get("--mirror-components", false)?,
             validation_episodes: flags.get("--validation-episodes", 0)?,
-            greedy_epsilon: flags.get("--epsilon", 0.1)?,
+            greedy_epsilon: flags.fraction("--epsilon", 0.1)?,
             initial_steps: flags.get("--initial-steps", 20_000)?,
             final_steps: flags.get("--final-steps", 20_000)?,
             observability,
@@ -146,12 +140,6 @@ impl TrainCli {
             },
             reuse: flags.optional("--reuse")?,
         };
-        if !(0.0..=1.0).contains(&plan.greedy_epsilon) {
-            return Err(format!(
-                "--epsilon: {} is not in [0, 1]",
-                plan.greedy_epsilon
-            ));
-        }
         if plan.runner.estimator.particles < 2 || plan.threads == 0 {
             return Err("--particles must be at least 2 and --threads at least 1".into());
         }
