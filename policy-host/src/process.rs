@@ -4,8 +4,10 @@
 //! training, [`crate::features`]), runs the network under tract and publishes the arg-max (or,
 //! with an exploration ε, now and then a random controller: [`explore`]) as a
 //! `ControllerChoice` that carries the Q-values and the belief's sequence number. A belief that
-//! says the estimator re-initialised (a new episode, or a restart) is decided on at once, so the
-//! first choice of an episode does not wait for the next period. Without a fresh belief nothing
+//! says the estimator started afresh (a new episode, or a restart) is decided on at once, so the
+//! first choice of an episode does not wait for the next period. A belief re-anchored after
+//! skipped input is not a fresh start ([`starts_afresh`]): deciding early on those made the host
+//! choose faster than 2 Hz whenever the estimator fell behind. Without a fresh belief nothing
 //! is published: rt-loop keeps the last choice, and holds when that grows stale.
 //!
 //! tract allocates on every run; this process is not the real-time loop, so that is acceptable.
@@ -47,6 +49,12 @@ pub fn load_for_task(path: &Path, task: &Task) -> Result<(Policy, FeatureLayout)
         n_controllers: cycle.grid().n_controllers(components),
     };
     Ok((Policy::load(path, &expected)?, layout))
+}
+
+/// Whether a belief with `flags` comes from a filter that started afresh (a new episode or a
+/// restart): re-initialised, but not merely re-anchored after skipped input.
+pub fn starts_afresh(flags: u32) -> bool {
+    flags & BeliefFlags::REINITIALISED != 0 && flags & BeliefFlags::SKIPPED_INPUT == 0
 }
 
 /// The process's ports.
@@ -210,7 +218,7 @@ impl PolicyHost {
                 self.counters.rejected += 1;
                 continue;
             }
-            restarted |= belief.flags & BeliefFlags::REINITIALISED != 0;
+            restarted |= starts_afresh(belief.flags);
             self.latest = Some(belief);
         }
         restarted
@@ -304,5 +312,23 @@ impl PolicyHost {
             c.send_failures,
             ipc::histogram::summary("belief -> choice", &self.latency),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_fresh_start_is_decided_on_early() {
+        assert!(starts_afresh(BeliefFlags::REINITIALISED));
+        assert!(starts_afresh(
+            BeliefFlags::REINITIALISED | BeliefFlags::STARVATION
+        ));
+        assert!(!starts_afresh(
+            BeliefFlags::REINITIALISED | BeliefFlags::SKIPPED_INPUT
+        ));
+        assert!(!starts_afresh(BeliefFlags::SKIPPED_INPUT));
+        assert!(!starts_afresh(0));
     }
 }
