@@ -166,111 +166,218 @@ pub fn train(
     out: &Path,
 ) -> Result<(QNetwork, TrainingReport), TrainingError> {
     std::fs::create_dir_all(out).map_err(|e| write_error(out, e))?;
-    let runner = EpisodeRunner::new(task, plan.runner.clone())?;
-    let (inputs, actions) = (runner.feature_len(), runner.n_controllers());
-    let metadata = metadata(task, &runner, plan.observability);
-    let mirror = mirror_shape(plan, &runner);
-    let bound = loss_bound(&plan.dqn, plan.costs);
-    let mut rng = ChaCha8Rng::seed_from_u64(plan.seed);
-    let mut wall_s = [0.0; 4];
-
-    let clock = Instant::now();
-    let spec = ChooserSpec::Random { seed: plan.seed };
-    let random = stage_rollouts(task, plan, out, Stage::RANDOM, spec, (inputs, actions))?;
-    wall_s[0] = clock.elapsed().as_secs_f64();
-
-    let clock = Instant::now();
-    let architecture = Architecture::paper(inputs, actions);
-    let mut trainer = Trainer::new(architecture, plan.dqn, &mut rng);
-    let mut curve = Vec::new();
-    let random_data = TrainingData::new(&random, mirror);
-    fit(
-        &mut trainer,
-        &random_data.transitions(plan.costs),
-        plan.initial_steps,
-        &mut rng,
-        &mut curve,
-        "training on random episodes",
-        bound,
-    )?;
-    wall_s[1] = clock.elapsed().as_secs_f64();
-
-    let mut greedy = match &plan.reuse {
-        Some(dir) if dir.join(Stage::GREEDY.file()).exists() => {
-            load(dir, Stage::GREEDY.name, inputs, actions)?
-        }
-        _ => Vec::new(),
+    let mut run = Run::new(task, plan, out)?;
+    let random = run.random_stage()?;
+    let mut greedy = run.reused_greedy()?;
+    let reused_random = if plan.reuse.is_some() {
+        random.len()
+    } else {
+        0
     };
-    let reused = (
-        if plan.reuse.is_some() {
-            random.len()
-        } else {
-            0
-        },
-        greedy.len(),
-    );
-    let mut greedy_success = Vec::new();
-    let mut candidates = Vec::new();
-    let rounds = greedy_rounds(plan, greedy.len());
-    for (round, seeds) in rounds.iter().enumerate() {
-        let clock = Instant::now();
-        if !seeds.is_empty() {
-            let label = format!("greedy round {}/{}", round + 1, rounds.len());
-            let episodes = greedy_episodes(task, plan, &trainer.online, seeds, &label)?;
-            greedy_success.push(success_rate(&episodes));
-            candidates.push((success_rate(&episodes), trainer.online.clone()));
-            greedy.extend(episodes);
-        }
-        save(out, Stage::GREEDY.name, inputs, actions, &greedy)?;
-        wall_s[2] += clock.elapsed().as_secs_f64();
-
-        let clock = Instant::now();
-        let all: Vec<Episode> = random.iter().chain(&greedy).cloned().collect();
-        let data = TrainingData::new(&all, mirror);
-        let steps = round_steps(plan.final_steps, rounds.len(), round);
-        let label = format!("training after round {}/{}", round + 1, rounds.len());
-        let set = data.transitions(plan.costs);
-        fit(
-            &mut trainer,
-            &set,
-            steps,
-            &mut rng,
-            &mut curve,
-            &label,
-            bound,
-        )?;
-        wall_s[3] += clock.elapsed().as_secs_f64();
-    }
-
-    let clock = Instant::now();
-    let validation = validate(task, plan, &trainer.online)?;
-    wall_s[2] += clock.elapsed().as_secs_f64();
-    let (network, chosen) = match validation {
-        Some(success) => {
-            candidates.push((success, trainer.online.clone()));
-            best_of(candidates)
-        }
-        None => (trainer.online, None),
-    };
-
+    let reused = (reused_random, greedy.len());
+    let (greedy_success, candidates) = run.greedy_rounds(&random, &mut greedy)?;
+    let (network, chosen, validation) = run.choose(candidates)?;
     let all: Vec<Episode> = random.iter().chain(&greedy).cloned().collect();
-    let data = TrainingData::new(&all, None);
-    let both = data.transitions(plan.costs);
-    let model = export(out, &plan.name, &network, &metadata, &both)?;
-    plot_curve(out, &plan.name, &curve, plan.initial_steps)?;
+    let both = TrainingData::new(&all, None);
+    let both = both.transitions(plan.costs);
+    let model = export(out, &plan.name, &network, &run.metadata, &both)?;
+    plot_curve(out, &plan.name, &run.curve, plan.initial_steps)?;
     let report = TrainingReport {
         random_success: success_rate(&random),
         greedy_success,
         validation_success: validation,
         chosen,
-        transitions: (random_data.original_transitions(plan.costs), both.len()),
+        transitions: (run.random_transitions, both.len()),
         episodes: (random.len(), greedy.len()),
         reused,
-        wall_s,
-        curve,
+        wall_s: run.wall_s,
+        curve: run.curve,
         model,
     };
     Ok((network, report))
+}
+
+/// Networks the export may choose from, each with its measured success rate.
+type Candidates = Vec<(f64, QNetwork)>;
+
+/// One training run's state: the learner, its curve and the wall time of each part.
+struct Run<'a> {
+    task: &'a Task,
+    plan: &'a TrainingPlan,
+    out: &'a Path,
+    /// (features, controllers).
+    shape: (usize, usize),
+    metadata: PolicyMetadata,
+    mirror: Option<ComponentShape>,
+    loss_bound: f64,
+    rng: ChaCha8Rng,
+    trainer: Trainer,
+    curve: Vec<(f64, f64)>,
+    /// Transitions in the random episodes as they ran.
+    random_transitions: usize,
+    /// See [`TrainingReport::wall_s`].
+    wall_s: [f64; 4],
+}
+
+impl<'a> Run<'a> {
+    fn new(task: &'a Task, plan: &'a TrainingPlan, out: &'a Path) -> Result<Self, TrainingError> {
+        let runner = EpisodeRunner::new(task, plan.runner.clone())?;
+        let shape = (runner.feature_len(), runner.n_controllers());
+        let mut rng = ChaCha8Rng::seed_from_u64(plan.seed);
+        let architecture = Architecture::paper(shape.0, shape.1);
+        let trainer = Trainer::new(architecture, plan.dqn, &mut rng);
+        Ok(Self {
+            task,
+            plan,
+            out,
+            shape,
+            metadata: metadata(task, &runner, plan.observability),
+            mirror: mirror_shape(plan, &runner),
+            loss_bound: loss_bound(&plan.dqn, plan.costs),
+            rng,
+            trainer,
+            curve: Vec::new(),
+            random_transitions: 0,
+            wall_s: [0.0; 4],
+        })
+    }
+
+    /// Step 1: the random episodes (run or reused), and the first network trained on them.
+    fn random_stage(&mut self) -> Result<Vec<Episode>, TrainingError> {
+        let clock = Instant::now();
+        let spec = ChooserSpec::Random {
+            seed: self.plan.seed,
+        };
+        let random = stage_rollouts(
+            self.task,
+            self.plan,
+            self.out,
+            Stage::RANDOM,
+            spec,
+            self.shape,
+        )?;
+        self.wall_s[0] = clock.elapsed().as_secs_f64();
+
+        let clock = Instant::now();
+        let data = TrainingData::new(&random, self.mirror);
+        self.random_transitions = data.original_transitions(self.plan.costs);
+        let set = data.transitions(self.plan.costs);
+        let steps = self.plan.initial_steps;
+        self.fit(&set, steps, "training on random episodes")?;
+        self.wall_s[1] = clock.elapsed().as_secs_f64();
+        Ok(random)
+    }
+
+    /// The greedy episodes of the reused folder, if it has any.
+    fn reused_greedy(&self) -> Result<Vec<Episode>, TrainingError> {
+        match &self.plan.reuse {
+            Some(dir) if dir.join(Stage::GREEDY.file()).exists() => {
+                load(dir, Stage::GREEDY.name, self.shape.0, self.shape.1)
+            }
+            _ => Ok(Vec::new()),
+        }
+    }
+
+    /// Step 2, in the plan's rounds: greedy episodes into `greedy`, then training on all so
+    /// far. Returns each round's success rate, and the networks the rounds ran with it.
+    fn greedy_rounds(
+        &mut self,
+        random: &[Episode],
+        greedy: &mut Vec<Episode>,
+    ) -> Result<(Vec<f64>, Candidates), TrainingError> {
+        let rounds = greedy_rounds(self.plan, greedy.len());
+        let (mut success, mut candidates) = (Vec::new(), Vec::new());
+        for (round, seeds) in rounds.iter().enumerate() {
+            let label = format!("round {}/{}", round + 1, rounds.len());
+            if let Some(rate) = self.greedy_round(seeds, &label, greedy)? {
+                success.push(rate);
+                candidates.push((rate, self.trainer.online.clone()));
+            }
+            let steps = round_steps(self.plan.final_steps, rounds.len(), round);
+            self.fit_all(random, greedy, steps, &format!("training after {label}"))?;
+        }
+        Ok((success, candidates))
+    }
+
+    /// The network to export: the final one, or with validation episodes the best of it and
+    /// the rounds' `candidates`. Returns it, the index chosen and the validation success.
+    fn choose(
+        &mut self,
+        mut candidates: Candidates,
+    ) -> Result<(QNetwork, Option<usize>, Option<f64>), TrainingError> {
+        let validation = self.validate()?;
+        let Some(success) = validation else {
+            return Ok((self.trainer.online.clone(), None, None));
+        };
+        candidates.push((success, self.trainer.online.clone()));
+        let (network, chosen) = best_of(candidates);
+        Ok((network, chosen, validation))
+    }
+
+    /// Runs the greedy episodes on `seeds` (if any) into `greedy` and saves them all; returns
+    /// their success rate.
+    fn greedy_round(
+        &mut self,
+        seeds: &[u64],
+        label: &str,
+        greedy: &mut Vec<Episode>,
+    ) -> Result<Option<f64>, TrainingError> {
+        let clock = Instant::now();
+        let mut success = None;
+        if !seeds.is_empty() {
+            let label = format!("greedy {label}");
+            let online = &self.trainer.online;
+            let episodes = greedy_episodes(self.task, self.plan, online, seeds, &label)?;
+            success = Some(success_rate(&episodes));
+            greedy.extend(episodes);
+        }
+        save(
+            self.out,
+            Stage::GREEDY.name,
+            self.shape.0,
+            self.shape.1,
+            greedy,
+        )?;
+        self.wall_s[2] += clock.elapsed().as_secs_f64();
+        Ok(success)
+    }
+
+    /// `steps` gradient steps on the random and greedy episodes together.
+    fn fit_all(
+        &mut self,
+        random: &[Episode],
+        greedy: &[Episode],
+        steps: u32,
+        label: &str,
+    ) -> Result<(), TrainingError> {
+        let clock = Instant::now();
+        let all: Vec<Episode> = random.iter().chain(greedy).cloned().collect();
+        let data = TrainingData::new(&all, self.mirror);
+        self.fit(&data.transitions(self.plan.costs), steps, label)?;
+        self.wall_s[3] += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn fit(&mut self, set: &[Transition], steps: u32, label: &str) -> Result<(), TrainingError> {
+        let (rng, curve) = (&mut self.rng, &mut self.curve);
+        fit(
+            &mut self.trainer,
+            set,
+            steps,
+            rng,
+            curve,
+            label,
+            self.loss_bound,
+        )
+    }
+
+    /// The final network's success on the validation episodes, if the plan has any.
+    fn validate(&mut self) -> Result<Option<f64>, TrainingError> {
+        let clock = Instant::now();
+        let success = validate(self.task, self.plan, &self.trainer.online)?;
+        self.wall_s[2] += clock.elapsed().as_secs_f64();
+        Ok(success)
+    }
 }
 
 /// Episodes on `seeds` greedy in `network`, with the plan's exploration.
@@ -313,7 +420,7 @@ fn validate(
 
 /// The network of the highest success rate (the later of equals), and its index among the
 /// candidates: the networks of each greedy round, then the final one.
-fn best_of(candidates: Vec<(f64, QNetwork)>) -> (QNetwork, Option<usize>) {
+fn best_of(candidates: Candidates) -> (QNetwork, Option<usize>) {
     let mut best: Option<(usize, f64, QNetwork)> = None;
     for (i, (success, network)) in candidates.into_iter().enumerate() {
         if best.as_ref().is_none_or(|(_, s, _)| success >= *s) {
