@@ -90,22 +90,9 @@ impl Default for EstimatorConfig {
 /// Why the configuration was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    /// The file could not be read.
-    #[error("{}: cannot read the configuration: {source}", file.display())]
-    Read {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// Not TOML, or not the schema.
-    #[error("{}: {source}", file.display())]
-    Parse {
-        /// The file.
-        file: PathBuf,
-        /// The parser's error.
-        source: toml::de::Error,
-    },
+    /// The file could not be read, is not TOML, or its table is not the schema.
+    #[error(transparent)]
+    Table(#[from] ipc::options::TableError),
     /// A value out of range.
     #[error("{}: field `estimator.{field}`: expected {expected}", file.display())]
     Invalid {
@@ -118,33 +105,12 @@ pub enum ConfigError {
     },
 }
 
-#[derive(Deserialize)]
-struct File {
-    #[serde(default)]
-    estimator: EstimatorConfig,
-}
-
 impl EstimatorConfig {
     /// Reads the `[estimator]` table of `path`.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        let table: toml::Table = toml::from_str(&text).map_err(|source| ConfigError::Parse {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        let mut ours = toml::Table::new();
-        if let Some(section) = table.get("estimator") {
-            ours.insert("estimator".to_string(), section.clone());
-        }
-        let parsed: File = ours.try_into().map_err(|source| ConfigError::Parse {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        parsed.estimator.validate(path)?;
-        Ok(parsed.estimator)
+        let config: Self = ipc::options::table(path, "estimator")?;
+        config.validate(path)?;
+        Ok(config)
     }
 
     /// Checks ranges; `file` names the source in errors.

@@ -5,8 +5,50 @@
 //! dashes; `true` is the bare flag, `false` leaves it out). The `[system]` table (task, prefix)
 //! goes to every process. Options from the file come first, so the command line overrides
 //! them; an unknown key is refused by the process's own parser, as an unknown option.
+//! [`table`] reads one process's own table into its typed struct.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+
+/// Why a process's table of the configuration file could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    /// The file could not be read.
+    #[error("{}: cannot read the configuration: {source}", file.display())]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not TOML, or not the schema (the message names line and key).
+    #[error("{}: {source}", file.display())]
+    Parse {
+        /// The file.
+        file: PathBuf,
+        /// The parser's error.
+        source: toml::de::Error,
+    },
+}
+
+/// The table `name` of `file` as a `T`; `T::default()` when the file has no such table (the
+/// other tables belong to other processes and are not looked at).
+pub fn table<T: DeserializeOwned + Default>(file: &Path, name: &str) -> Result<T, TableError> {
+    let parse = |source| TableError::Parse {
+        file: file.to_path_buf(),
+        source,
+    };
+    let text = std::fs::read_to_string(file).map_err(|source| TableError::Read {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    let parsed: toml::Table = toml::from_str(&text).map_err(parse)?;
+    match parsed.get(name) {
+        Some(section) => section.clone().try_into().map_err(parse),
+        None => Ok(T::default()),
+    }
+}
 
 /// The arguments with `--config FILE` expanded into the options of `tables` of that file.
 /// With `keep_config`, `--config FILE` stays for the process's own reading of its table.
@@ -117,6 +159,33 @@ mod tests {
         )
         .unwrap_err();
         assert!(err.contains("/nonexistent.toml"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_table_is_read_alone_and_an_absent_one_is_the_default() {
+        let dir = std::env::temp_dir().join(format!("proprio-table-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("proprio.toml");
+        std::fs::write(
+            &file,
+            "[rt_loop]\ncpu_core = 1\n[estimator]\nparticles = \"x\"\n",
+        )
+        .unwrap();
+        let ours: toml::Table = table(&file, "rt_loop").unwrap();
+        assert_eq!(ours.get("cpu_core"), Some(&toml::Value::Integer(1)));
+        let absent: toml::Table = table(&file, "policy_host").unwrap();
+        assert!(absent.is_empty());
+        let missing = table::<toml::Table>(&dir.join("none.toml"), "rt_loop");
+        assert!(
+            matches!(missing, Err(TableError::Read { .. })),
+            "{missing:?}"
+        );
+        std::fs::write(&file, "[rt_loop\n").unwrap();
+        let broken = table::<toml::Table>(&file, "rt_loop")
+            .unwrap_err()
+            .to_string();
+        assert!(broken.starts_with(file.to_str().unwrap()), "{broken}");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -120,22 +120,9 @@ impl Default for RtConfig {
 /// Why the configuration was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    /// The file could not be read.
-    #[error("{}: cannot read the configuration: {source}", file.display())]
-    Read {
-        /// The file.
-        file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// Not TOML, or not the schema (the message names line and key).
-    #[error("{}: {source}", file.display())]
-    Parse {
-        /// The file.
-        file: PathBuf,
-        /// The parser's error.
-        source: toml::de::Error,
-    },
+    /// The file could not be read, is not TOML, or its table is not the schema.
+    #[error(transparent)]
+    Table(#[from] ipc::options::TableError),
     /// A value out of range.
     #[error("{}: field `rt_loop.{field}`: expected {expected}", file.display())]
     Invalid {
@@ -148,33 +135,12 @@ pub enum ConfigError {
     },
 }
 
-#[derive(Deserialize)]
-struct File {
-    #[serde(default)]
-    rt_loop: RtConfig,
-}
-
 impl RtConfig {
     /// Reads the `[rt_loop]` table of `path` (other tables belong to other processes).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        let file: toml::Table = toml::from_str(&text).map_err(|source| ConfigError::Parse {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        let mut only_ours = toml::Table::new();
-        if let Some(table) = file.get("rt_loop") {
-            only_ours.insert("rt_loop".to_string(), table.clone());
-        }
-        let parsed: File = only_ours.try_into().map_err(|source| ConfigError::Parse {
-            file: path.to_path_buf(),
-            source,
-        })?;
-        parsed.rt_loop.validate(path)?;
-        Ok(parsed.rt_loop)
+        let config: Self = ipc::options::table(path, "rt_loop")?;
+        config.validate(path)?;
+        Ok(config)
     }
 
     /// Checks ranges; `file` names the source in errors.
