@@ -105,6 +105,11 @@ impl RtProcess {
         &self.counters
     }
 
+    /// How its wake-ups happened.
+    pub fn wake_counters(&self) -> &crate::wake::WakeCounters {
+        self.waker.counters()
+    }
+
     /// The heartbeat the loop bumps each cycle, for the systemd watchdog feeder.
     pub fn heartbeat(&self) -> ipc::systemd::Heartbeat {
         self.heartbeat.clone()

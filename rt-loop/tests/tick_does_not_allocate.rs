@@ -5,12 +5,18 @@
 //! A counting global allocator counts only on threads that switch counting on, and this test
 //! switches it on around the RT side alone: the simulated world, which plays the robot, and the
 //! test's own publishers are outside the count.
+//!
+//! States come from a feeder thread. Most are published before the cycle starts; every tenth
+//! is published only after the cycle has begun to wait, so the event wake-up really blocks in
+//! its `ppoll` and wakes on the notification, inside the count.
 
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
 
 use common::*;
 use ipc::{Ipc, Notifier, Publisher, Subscriber};
@@ -69,11 +75,64 @@ fn counted(f: impl FnOnce()) -> u64 {
     ALLOCATIONS.with(Cell::get) - before
 }
 
-/// The robot's side of the channels, and the estimator's and policy's inputs.
+/// The robot's state publication, on a thread of its own: each state it is handed is published
+/// and notified after the delay that comes with it, then acknowledged.
+struct Feeder {
+    states: mpsc::Sender<(JointState, Duration)>,
+    sent: mpsc::Receiver<()>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Feeder {
+    fn start(prefix: &str) -> Self {
+        let (states, inbox) = mpsc::channel::<(JointState, Duration)>();
+        let (ack, sent) = mpsc::channel();
+        let prefix = prefix.to_string();
+        let thread = std::thread::spawn(move || {
+            let ipc = Ipc::new("alloc-test-feeder", &prefix).unwrap();
+            let state: Publisher<JointState> = ipc.publisher(Channel::JointState).unwrap();
+            let ready: Notifier = ipc.notifier(Channel::JointStateReady).unwrap();
+            ack.send(()).unwrap();
+            while let Ok((s, delay)) = inbox.recv() {
+                std::thread::sleep(delay);
+                state.send_copy(s).unwrap();
+                ready.notify().unwrap();
+                ack.send(()).unwrap();
+            }
+        });
+        sent.recv().expect("the feeder opened its ports");
+        Self {
+            states,
+            sent,
+            thread: Some(thread),
+        }
+    }
+
+    /// Hands `state` over to be published after `delay`.
+    fn publish(&self, state: JointState, delay: Duration) {
+        self.states.send((state, delay)).unwrap();
+    }
+
+    /// Waits until the state last handed over is published.
+    fn published(&self) {
+        self.sent.recv().expect("the feeder runs");
+    }
+}
+
+impl Drop for Feeder {
+    fn drop(&mut self) {
+        let (closed, _) = mpsc::channel();
+        self.states = closed;
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+/// The RT side's other peers: the robot's command and record subscribers, and the estimator's
+/// and policy's inputs.
 struct Peers {
     _ipc: Ipc,
-    state: Publisher<JointState>,
-    state_ready: Notifier,
     command: Subscriber<JointCommand>,
     records: Subscriber<StepRecord>,
     belief: Publisher<Belief>,
@@ -84,8 +143,6 @@ impl Peers {
     fn open(prefix: &str) -> Self {
         let ipc = Ipc::new("alloc-test-peers", prefix).unwrap();
         Self {
-            state: ipc.publisher(Channel::JointState).unwrap(),
-            state_ready: ipc.notifier(Channel::JointStateReady).unwrap(),
             command: ipc.subscriber(Channel::JointCommand).unwrap(),
             records: ipc.subscriber(Channel::StepRecord).unwrap(),
             belief: ipc.publisher(Channel::Belief).unwrap(),
@@ -95,10 +152,26 @@ impl Peers {
     }
 }
 
+/// Every this many cycles, the state is published only once the cycle waits for it.
+const LATE_EVERY: u64 = 10;
+
+/// How long after the cycle has started a late state is published.
+const LATE_BY: Duration = Duration::from_micros(300);
+
+/// What a run counted.
+struct Counted {
+    allocations: u64,
+    dumps: u64,
+    /// Cycles after the warm-up that found no state waiting and woke on its notification.
+    woken_by_event: u64,
+    /// States published late after the warm-up.
+    late: u64,
+}
+
 /// Runs `cycles` cycles of the process against the world, with the estimator silent during
-/// `silent` (so the cycle falls back to hold and hands a fault dump over), and returns the
-/// allocations counted on the RT side.
-fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>) -> (u64, u64) {
+/// `silent` (so the cycle falls back to hold and hands a fault dump over), and returns what
+/// the RT side allocated and how it woke up.
+fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>) -> Counted {
     let prefix = system_prefix(match wake {
         WakeMode::Event => "ev",
         WakeMode::Poll => "po",
@@ -111,6 +184,7 @@ fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>)
     let cycle = setup::build_cycle(&task, &config).unwrap();
     let ports = RtPorts::open(&prefix).unwrap();
     let peers = Peers::open(&prefix);
+    let feeder = Feeder::start(&prefix);
     let output_dir = std::env::temp_dir().join(&prefix);
     std::fs::create_dir_all(&output_dir).unwrap();
     let params = LoopParams {
@@ -129,8 +203,11 @@ fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>)
     let mut world = Lockstep::new(&config);
     let cube = task.prior.modes[0].mean.isometry();
     let warm_up = 300;
-    let mut allocations = 0;
+    let (mut allocations, mut late, mut woken_in_warm_up) = (0, 0, 0);
     for k in 0..warm_up + cycles {
+        if k == warm_up {
+            woken_in_warm_up = process.wake_counters().by_event;
+        }
         // Simulated time stamps, 5 ms apart, as a lockstep simulator gives them.
         let state = world.measure();
         let in_silence = silent.contains(&k.saturating_sub(warm_up));
@@ -148,9 +225,18 @@ fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>)
                 ))
                 .unwrap();
         }
-        peers.state.send_copy(state).unwrap();
-        peers.state_ready.notify().unwrap();
-        let made = counted(|| assert!(process.step_once(), "a state was waiting"));
+        let is_late = wake == WakeMode::Event && k % LATE_EVERY == 0;
+        let made = if is_late {
+            feeder.publish(state, LATE_BY);
+            let made = counted(|| while !process.step_once() {});
+            feeder.published();
+            late += u64::from(k >= warm_up);
+            made
+        } else {
+            feeder.publish(state, Duration::ZERO);
+            feeder.published();
+            counted(|| assert!(process.step_once(), "a state was waiting"))
+        };
         if k >= warm_up {
             allocations += made;
         }
@@ -167,8 +253,14 @@ fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>)
         c.faulted_cycles() > 0 || silent.is_empty(),
         "the silent stretch faulted"
     );
+    let woken_by_event = process.wake_counters().by_event - woken_in_warm_up;
     process.shutdown();
-    (allocations, process.counters().dumps_written)
+    Counted {
+        allocations,
+        dumps: process.counters().dumps_written,
+        woken_by_event,
+        late,
+    }
 }
 
 /// A prefix of its own for every run, so that concurrent tests share no service: a peer joining
@@ -183,23 +275,34 @@ fn system_prefix(label: &str) -> String {
 
 #[test]
 fn ten_thousand_cycles_do_not_allocate() {
-    let (event_allocations, dumps) =
-        run(QpBackend::ActiveSet, WakeMode::Event, 10_000, 4_000..4_100);
+    let event = run(QpBackend::ActiveSet, WakeMode::Event, 10_000, 4_000..4_100);
     println!(
-        "event wake-up: {event_allocations} allocations in 10000 cycles, {dumps} fault dumps handed over"
+        "event wake-up: {} allocations in 10000 cycles ({} of them woken by the notification, {} states late), {} fault dumps handed over",
+        event.allocations, event.woken_by_event, event.late, event.dumps
     );
-    assert_eq!(event_allocations, 0);
-    assert!(dumps >= 1, "the fault dump path ran");
-    let (poll_allocations, _) = run(QpBackend::ActiveSet, WakeMode::Poll, 2_000, 0..0);
-    println!("poll wake-up: {poll_allocations} allocations in 2000 cycles");
-    assert_eq!(poll_allocations, 0);
+    assert_eq!(event.allocations, 0);
+    assert!(event.dumps >= 1, "the fault dump path ran");
+    // A late state is found without waiting only when this thread was held up for longer than
+    // `LATE_BY`, which a loaded machine does now and then.
+    assert!(
+        event.late >= 1_000 && event.woken_by_event >= event.late / 2,
+        "the late states were waited for: {} woken by event, {} late",
+        event.woken_by_event,
+        event.late
+    );
+    let poll = run(QpBackend::ActiveSet, WakeMode::Poll, 2_000, 0..0);
+    println!(
+        "poll wake-up: {} allocations in 2000 cycles",
+        poll.allocations
+    );
+    assert_eq!(poll.allocations, 0);
 }
 
 /// Why clarabel is not the default: it allocates in every solve (its timers), as measured in
 /// `dependencies-measured.md`. If a release stops doing so, this test says so.
 #[test]
 fn the_clarabel_backend_allocates_in_every_solve() {
-    let (allocations, _) = run(QpBackend::Clarabel, WakeMode::Event, 500, 0..0);
+    let allocations = run(QpBackend::Clarabel, WakeMode::Event, 500, 0..0).allocations;
     println!("clarabel: {allocations} allocations in 500 cycles");
     assert!(
         allocations >= 500,
