@@ -1,7 +1,5 @@
 //! The simulator's loop.
 
-use std::time::Duration;
-
 use ipc::clock::{NS_PER_S, monotonic_ns, sleep_until_ns};
 use ipc::{IpcError, signals};
 use model::{JointVector, Task, TaskError};
@@ -221,9 +219,13 @@ impl Simulator {
                 self.counters.lockstep_timeouts += 1;
                 return;
             }
-            let wait = Duration::from_nanos((give_up_ns - now).min(1_000_000));
             // Any notification (or the timeout) ends the wait; the subscriber is drained next.
-            let _ = self.ports.command_ready.timed_wait_all(|_| {}, wait);
+            // ppoll, not iceoryx2's `timed_wait_all`: that one's socket timeout is whole
+            // jiffies (up to 4 ms), and it allocates whenever it blocks.
+            let wait_ns = (give_up_ns - now).min(1_000_000);
+            if ipc::poll::wait_notified(&self.ports.command_ready, wait_ns) {
+                let _ = self.ports.command_ready.try_wait_all(|_| {});
+            }
         }
     }
 
