@@ -12,7 +12,7 @@
 //! Only the belief layout has components; a point (the fully observable baseline) has none
 //! to permute.
 
-use crate::episode::Episode;
+use crate::episode::{DecisionTrace, Episode};
 
 /// The shape of an observation with components.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -39,6 +39,14 @@ impl ComponentShape {
                 .actions
                 .iter()
                 .map(|a| self.reverse_action(*a))
+                .collect(),
+            trace: episode
+                .trace
+                .iter()
+                .map(|t| DecisionTrace {
+                    modes: t.modes.iter().rev().copied().collect(),
+                    ..t.clone()
+                })
                 .collect(),
             ..episode.clone()
         }
@@ -85,6 +93,7 @@ mod tests {
             steps: 100,
             starved_steps: 0,
             fallback_cycles: 0,
+            trace: Vec::new(),
         }
     }
 

@@ -210,6 +210,7 @@ impl Reader<'_> {
             steps,
             starved_steps: 0,
             fallback_cycles: 0,
+            trace: Vec::new(),
         })
     }
 }

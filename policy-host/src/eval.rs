@@ -100,12 +100,12 @@ pub struct EvalPlan {
     pub epsilon: f64,
 }
 
-/// Runs `method` on the evaluation seeds.
+/// Runs `method` on the evaluation seeds; returns its scores and its episodes.
 pub fn evaluate(
     task: &Task,
     method: &Method,
     plan: &EvalPlan,
-) -> Result<MethodResult, EpisodeError> {
+) -> Result<(MethodResult, Vec<Episode>), EpisodeError> {
     let settings = RunnerSettings {
         observability: method.observability(),
         estimator: estimator::EstimatorConfig {
@@ -132,13 +132,14 @@ pub fn evaluate(
         Method::Random => (ChooserSpec::Random { seed: plan.seed }, None),
     };
     let episodes = run_episodes(task, &settings, &seeds, spec, plan.threads, method.label())?;
-    Ok(summarise(
+    let result = summarise(
         method.label(),
         policy,
         &episodes,
         dt_s,
         started.elapsed().as_secs_f64(),
-    ))
+    );
+    Ok((result, episodes))
 }
 
 fn summarise(

@@ -30,4 +30,5 @@ pub mod policy;
 pub mod process;
 pub mod progress;
 pub mod rollout;
+pub mod trace_csv;
 pub mod train;

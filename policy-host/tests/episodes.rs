@@ -95,6 +95,16 @@ fn pressing_through_the_hole_part_loses_it() {
     let mut script = Script(vec![2, 3, 3, 3, 5, 5, 5, 5, 3, 3, 3, 3, 5, 5, 5, 5], 0);
     let episode = runner.run(1, &mut script).unwrap();
     assert_eq!(episode.outcome, Outcome::ObjectLost, "{episode:?}");
+    // The trace shows it: one entry per observation, the truth as the one mode, and the
+    // object beyond the 15 cm leash at the end.
+    assert_eq!(episode.trace.len(), episode.observations.len());
+    let (first, last) = (&episode.trace[0], episode.trace.last().unwrap());
+    assert!(episode.trace.iter().all(|t| t.modes.len() == 1));
+    assert!(last.nearest_mode_error_m().unwrap() < 1e-9);
+    let pushed_m = (last.object_true.xyz_m[0] - first.object_true.xyz_m[0])
+        .hypot(last.object_true.xyz_m[1] - first.object_true.xyz_m[1]);
+    assert!(pushed_m > 0.15, "pushed {pushed_m} m");
+    assert!(last.time_s > first.time_s);
 }
 
 #[test]

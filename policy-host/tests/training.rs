@@ -49,6 +49,7 @@ fn episodes(count: usize, seed: u64) -> Vec<Episode> {
                 steps: 100 * n as u64,
                 starved_steps: 0,
                 fallback_cycles: 0,
+                trace: Vec::new(),
             }
         })
         .collect()

@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 use policy_host::cli::eval::EvalCli;
 use policy_host::eval::{TableContext, evaluate, markdown};
+use policy_host::trace_csv::TraceFile;
 
 fn main() -> ExitCode {
     policy_host::cli::main_of("proprio-eval", EvalCli::parse, run)
@@ -12,20 +13,31 @@ fn main() -> ExitCode {
 fn run(cli: EvalCli) -> Result<(), String> {
     let mut task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
     task.encoder.sigma_deg *= cli.encoder_sigma_scale;
-    let mut results = Vec::new();
-    for method in &cli.methods {
-        results.push(evaluate(&task, method, &cli.plan).map_err(|e| e.to_string())?);
-    }
+    let modes = estimator::EstimatorConfig::default().components;
+    let trace = cli
+        .trace
+        .as_deref()
+        .map(|path| TraceFile::create(path, modes))
+        .transpose()?;
     let context = TableContext {
         task_file: &cli.task,
         task: &task,
         plan: &cli.plan,
         condition: format!("encoder sigma {:.1} deg", task.encoder.sigma_deg),
     };
-    let table = markdown(&context, &results);
-    println!("{table}");
-    if let Some(path) = &cli.out {
-        std::fs::write(path, &table).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut results = Vec::new();
+    let mut table = String::new();
+    for method in &cli.methods {
+        let (result, episodes) = evaluate(&task, method, &cli.plan).map_err(|e| e.to_string())?;
+        results.push(result);
+        if let Some(trace) = &trace {
+            trace.append(&task, method.label(), &episodes)?;
+        }
+        table = markdown(&context, &results);
+        if let Some(path) = &cli.out {
+            std::fs::write(path, &table).map_err(|e| format!("{}: {e}", path.display()))?;
+        }
     }
+    println!("{table}");
     Ok(())
 }

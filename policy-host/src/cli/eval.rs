@@ -23,7 +23,11 @@ options:
   --seed N                   seed of the random method and of the policies' exploration [1]
   --epsilon X                the policies' exploration: a random controller with probability
                              X at each decision; 0 is greedy [0]
-  --out FILE                 write the table here as well as to standard output";
+  --out FILE                 write the table here as well as to standard output; it is
+                             rewritten after each method, so an interrupted run keeps the
+                             methods it finished
+  --trace FILE               write every decision of every episode as CSV (true object pose,
+                             the modes, the controller chosen): see policy_host::trace_csv";
 
 /// What the command line says.
 pub struct EvalCli {
@@ -37,6 +41,8 @@ pub struct EvalCli {
     pub encoder_sigma_scale: f64,
     /// Where the table goes.
     pub out: Option<PathBuf>,
+    /// Where the decision traces go.
+    pub trace: Option<PathBuf>,
 }
 
 impl EvalCli {
@@ -56,6 +62,7 @@ impl EvalCli {
                 "--seed",
                 "--epsilon",
                 "--out",
+                "--trace",
             ],
             USAGE,
         )?;
@@ -94,6 +101,7 @@ impl EvalCli {
             plan,
             encoder_sigma_scale,
             out: flags.optional("--out")?,
+            trace: flags.optional("--trace")?,
         })
     }
 }

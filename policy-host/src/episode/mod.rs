@@ -26,9 +26,11 @@ use crate::features::FeatureLayout;
 pub mod chooser;
 pub mod goal;
 mod observe;
+pub mod trace;
 
 pub use chooser::{Chooser, Decision};
 pub use observe::Observability;
+pub use trace::DecisionTrace;
 
 /// Settings of the runner beyond the task.
 #[derive(Clone, Debug)]
@@ -78,6 +80,10 @@ pub struct Episode {
     pub starved_steps: u64,
     /// Cycles a safe controller ran (other than before the first choice).
     pub fallback_cycles: u64,
+    /// The ground truth and the controllers' modes at each decision and at the end, one per
+    /// observation (none for a failure before the first belief); empty for episodes read from
+    /// disk, which keep only what training needs.
+    pub trace: Vec<DecisionTrace>,
 }
 
 impl Episode {
@@ -193,6 +199,7 @@ struct Run {
     pose_world_object_start: nalgebra::Isometry3<f64>,
     observations: Vec<Vec<f32>>,
     actions: Vec<u32>,
+    trace: Vec<DecisionTrace>,
     fallback_cycles: u64,
     starved_steps: u64,
 }
@@ -228,6 +235,7 @@ impl Run {
             pose_world_object_start: truth,
             observations: Vec::new(),
             actions: Vec::new(),
+            trace: Vec::new(),
             fallback_cycles: 0,
             starved_steps: 0,
         })
@@ -311,6 +319,7 @@ impl Run {
             pose_world_object: &runner.world.object_pose(),
         };
         self.observations.push(features);
+        self.trace.push(self.trace_now(runner, &belief));
         if goal::goal_margin(&runner.goal, &inputs) < 0.0 {
             return Ok(Some(Outcome::Success));
         }
@@ -338,6 +347,16 @@ impl Run {
         Ok(None)
     }
 
+    /// The ground truth and the controllers' modes now.
+    fn trace_now(&self, runner: &EpisodeRunner, belief: &Belief) -> DecisionTrace {
+        DecisionTrace::new(
+            self.seq as f64 * runner.world.dt_s(),
+            &runner.world.object_pose(),
+            &runner.robot.forward(&runner.world.robot_q()).pose_world_tcp,
+            &self.observer.controller_belief(belief),
+        )
+    }
+
     fn finish(mut self, runner: &EpisodeRunner, outcome: Outcome) -> Episode {
         // A failure between decisions still ends in an observation.
         if self.observations.len() == self.actions.len() {
@@ -346,12 +365,16 @@ impl Run {
                 .and_then(|b| self.observer.features(&b).ok())
                 .unwrap_or_else(|| vec![0.0; runner.feature_len()]);
             self.observations.push(last);
+            if let Some(belief) = self.belief {
+                self.trace.push(self.trace_now(runner, &belief));
+            }
         }
         Episode {
             seed: self.seed,
             outcome,
             observations: self.observations,
             actions: self.actions,
+            trace: self.trace,
             steps: self.seq,
             starved_steps: self.starved_steps,
             fallback_cycles: self.fallback_cycles,

@@ -1,0 +1,135 @@
+//! What happened at each decision of an episode, beside what the policy saw: the true object
+//! pose, where the tool was, and the modes the controllers were built on. It is what tells why
+//! an episode failed (a mode far from the truth, the object pushed away), and is written out by
+//! `proprio-eval --trace`.
+
+use nalgebra::Isometry3;
+use shm_types::Belief;
+
+/// A pose reduced to what the benchmark tasks vary: position and yaw about world z.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanarPose {
+    /// Position in the world frame (m).
+    pub xyz_m: [f64; 3],
+    /// Rotation about world z (rad), from the pose's roll-pitch-yaw.
+    pub yaw_rad: f64,
+}
+
+impl PlanarPose {
+    /// The position and yaw of `pose`.
+    pub fn of(pose: &Isometry3<f64>) -> Self {
+        let t = pose.translation.vector;
+        Self {
+            xyz_m: [t.x, t.y, t.z],
+            yaw_rad: pose.rotation.euler_angles().2,
+        }
+    }
+}
+
+/// One mode the controllers were built on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeTrace {
+    /// Its weight.
+    pub heft: f64,
+    /// Its mean object pose.
+    pub object: PlanarPose,
+}
+
+/// The state of the episode at one decision.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DecisionTrace {
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// The true object pose.
+    pub object_true: PlanarPose,
+    /// The true tool-centre-point position in the world frame (m).
+    pub tcp_m: [f64; 3],
+    /// The modes of the controllers' belief (one in the full and MLE settings).
+    pub modes: Vec<ModeTrace>,
+    /// The belief's entropy bound (nat).
+    pub entropy_upper_bound_nat: f64,
+    /// Its effective sample size before resampling.
+    pub effective_sample_size: f64,
+}
+
+impl DecisionTrace {
+    /// The trace of a decision at `time_s`, with the true poses and the controllers' belief.
+    pub fn new(
+        time_s: f64,
+        pose_world_object: &Isometry3<f64>,
+        pose_world_tcp: &Isometry3<f64>,
+        controller_belief: &Belief,
+    ) -> Self {
+        let t = pose_world_tcp.translation.vector;
+        Self {
+            time_s,
+            object_true: PlanarPose::of(pose_world_object),
+            tcp_m: [t.x, t.y, t.z],
+            modes: controller_belief
+                .components()
+                .iter()
+                .map(|c| ModeTrace {
+                    heft: c.heft,
+                    object: PlanarPose::of(&rt_loop::controllers::grid::object_pose(c)),
+                })
+                .collect(),
+            entropy_upper_bound_nat: controller_belief.entropy_upper_bound_nat,
+            effective_sample_size: controller_belief.effective_sample_size,
+        }
+    }
+
+    /// The distance (m) from the true object position to the nearest mode's mean, in the
+    /// table plane.
+    pub fn nearest_mode_error_m(&self) -> Option<f64> {
+        self.modes
+            .iter()
+            .map(|m| planar_distance(&m.object, &self.object_true))
+            .min_by(f64::total_cmp)
+    }
+}
+
+fn planar_distance(a: &PlanarPose, b: &PlanarPose) -> f64 {
+    (a.xyz_m[0] - b.xyz_m[0]).hypot(a.xyz_m[1] - b.xyz_m[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    fn pose(x: f64, y: f64, yaw: f64) -> Isometry3<f64> {
+        Isometry3::from_parts(
+            Translation3::new(x, y, 0.0),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+        )
+    }
+
+    #[test]
+    fn planar_pose_reads_position_and_yaw() {
+        let p = PlanarPose::of(&pose(0.6, -0.04, 0.3));
+        assert_eq!(p.xyz_m, [0.6, -0.04, 0.0]);
+        assert!((p.yaw_rad - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn nearest_mode_error_picks_the_closer_mode() {
+        let mode = |x, y| ModeTrace {
+            heft: 0.5,
+            object: PlanarPose::of(&pose(x, y, 0.0)),
+        };
+        let trace = DecisionTrace {
+            time_s: 0.0,
+            object_true: PlanarPose::of(&pose(0.6, 0.04, 0.0)),
+            tcp_m: [0.0; 3],
+            modes: vec![mode(0.6, -0.04), mode(0.63, 0.0)],
+            entropy_upper_bound_nat: 0.0,
+            effective_sample_size: 1.0,
+        };
+        assert!((trace.nearest_mode_error_m().unwrap() - 0.05).abs() < 1e-12);
+        let empty = DecisionTrace {
+            modes: Vec::new(),
+            ..trace
+        };
+        assert_eq!(empty.nearest_mode_error_m(), None);
+    }
+}

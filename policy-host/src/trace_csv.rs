@@ -1,0 +1,220 @@
+//! Episodes' decision traces as CSV, one row per decision: what `proprio-eval --trace` writes
+//! so that a failure can be followed step by step (which controller ran, how far the modes were
+//! from the true object, how far the object had been pushed).
+//!
+//! Columns: `method, seed, outcome, decision, time_s, controller, mode, target, object_x_m,
+//! object_y_m, object_yaw_rad, pushed_m, tcp_x_m, tcp_y_m, tcp_z_m, nearest_mode_error_m,
+//! entropy_nat, ess`, then `heft, x_m, y_m, yaw_rad` for each mode (`mode0_heft, ...`). The row
+//! of the last observation has an empty controller: no choice followed it. `pushed_m` is the
+//! object's distance in the table plane from where it started.
+
+use std::fmt::Write;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use model::task::Task;
+
+use crate::episode::{DecisionTrace, Episode, Outcome};
+
+/// A trace file, written a method at a time so that a long evaluation keeps what it has done.
+pub struct TraceFile {
+    path: PathBuf,
+    modes: usize,
+}
+
+impl TraceFile {
+    /// Creates (or truncates) `path` and writes the header for `modes` modes per decision.
+    pub fn create(path: &Path, modes: usize) -> Result<Self, String> {
+        std::fs::write(path, header(modes)).map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            modes,
+        })
+    }
+
+    /// Appends the rows of `episodes` under `method`.
+    pub fn append(&self, task: &Task, method: &str, episodes: &[Episode]) -> Result<(), String> {
+        let text = rows(task, method, self.modes, episodes);
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(&self.path)
+            .and_then(|mut f| f.write_all(text.as_bytes()))
+            .map_err(|e| format!("{}: {e}", self.path.display()))
+    }
+}
+
+/// The header line for traces with `modes` modes per decision.
+pub fn header(modes: usize) -> String {
+    let mut out = String::from(
+        "method,seed,outcome,decision,time_s,controller,mode,target,object_x_m,object_y_m,\
+         object_yaw_rad,pushed_m,tcp_x_m,tcp_y_m,tcp_z_m,nearest_mode_error_m,entropy_nat,ess",
+    );
+    for m in 0..modes {
+        let _ = write!(out, ",mode{m}_heft,mode{m}_x_m,mode{m}_y_m,mode{m}_yaw_rad");
+    }
+    out.push('\n');
+    out
+}
+
+/// The rows of `episodes` under `method`; `modes` fixes the number of mode columns (missing
+/// modes are left empty).
+pub fn rows(task: &Task, method: &str, modes: usize, episodes: &[Episode]) -> String {
+    let names: Vec<&str> = task
+        .controllers
+        .targets
+        .iter()
+        .map(|t| t.name.as_str())
+        .collect();
+    let mut out = String::new();
+    for episode in episodes {
+        let Some(start) = episode.trace.first() else {
+            continue;
+        };
+        for (decision, trace) in episode.trace.iter().enumerate() {
+            let action = episode.actions.get(decision).map(|a| *a as usize);
+            let row = Row {
+                method,
+                episode,
+                decision,
+                action,
+                names: &names,
+                start,
+                trace,
+            };
+            row.write(&mut out, modes);
+        }
+    }
+    out
+}
+
+struct Row<'a> {
+    method: &'a str,
+    episode: &'a Episode,
+    decision: usize,
+    action: Option<usize>,
+    names: &'a [&'a str],
+    start: &'a DecisionTrace,
+    trace: &'a DecisionTrace,
+}
+
+impl Row<'_> {
+    fn write(&self, out: &mut String, modes: usize) {
+        let t = self.trace;
+        let n = self.names.len().max(1);
+        let (controller, mode, target) = match self.action {
+            Some(a) => (
+                a.to_string(),
+                (a / n).to_string(),
+                self.names
+                    .get(a % n)
+                    .map_or(String::new(), |name| name.replace('"', "\"\"")),
+            ),
+            None => (String::new(), String::new(), String::new()),
+        };
+        let o = &t.object_true;
+        let s = &self.start.object_true;
+        let pushed_m = (o.xyz_m[0] - s.xyz_m[0]).hypot(o.xyz_m[1] - s.xyz_m[1]);
+        let error = t
+            .nearest_mode_error_m()
+            .map_or(String::new(), |e| format!("{e:.5}"));
+        let _ = write!(
+            out,
+            "{},{},{},{},{:.3},{controller},{mode},\"{target}\",{:.5},{:.5},{:.4},{pushed_m:.5},\
+             {:.5},{:.5},{:.5},{error},{:.3},{:.1}",
+            self.method,
+            self.episode.seed,
+            outcome_name(self.episode.outcome),
+            self.decision,
+            t.time_s,
+            o.xyz_m[0],
+            o.xyz_m[1],
+            o.yaw_rad,
+            t.tcp_m[0],
+            t.tcp_m[1],
+            t.tcp_m[2],
+            t.entropy_upper_bound_nat,
+            t.effective_sample_size,
+        );
+        for m in 0..modes {
+            match t.modes.get(m) {
+                Some(c) => {
+                    let _ = write!(
+                        out,
+                        ",{:.4},{:.5},{:.5},{:.4}",
+                        c.heft, c.object.xyz_m[0], c.object.xyz_m[1], c.object.yaw_rad
+                    );
+                }
+                None => out.push_str(",,,,"),
+            }
+        }
+        out.push('\n');
+    }
+}
+
+/// The outcome as the CSV spells it.
+pub fn outcome_name(outcome: Outcome) -> &'static str {
+    match outcome {
+        Outcome::Success => "success",
+        Outcome::Timeout => "timeout",
+        Outcome::LoadLimit => "load_limit",
+        Outcome::ObjectLost => "object_lost",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::trace::{ModeTrace, PlanarPose};
+
+    fn planar(x: f64, y: f64) -> PlanarPose {
+        PlanarPose {
+            xyz_m: [x, y, 0.0],
+            yaw_rad: 0.0,
+        }
+    }
+
+    fn trace(object_x: f64) -> DecisionTrace {
+        DecisionTrace {
+            time_s: 0.5,
+            object_true: planar(object_x, 0.0),
+            tcp_m: [0.5, 0.0, 0.2],
+            modes: vec![ModeTrace {
+                heft: 1.0,
+                object: planar(0.6, 0.0),
+            }],
+            entropy_upper_bound_nat: -3.0,
+            effective_sample_size: 250.0,
+        }
+    }
+
+    #[test]
+    fn one_row_per_observation_with_the_push_and_the_chosen_target() {
+        let task = Task::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../assets/tasks/peg-in-hole.toml"),
+        )
+        .unwrap();
+        let episode = Episode {
+            seed: 3,
+            outcome: Outcome::ObjectLost,
+            observations: vec![vec![], vec![]],
+            actions: vec![11],
+            steps: 100,
+            starved_steps: 0,
+            fallback_cycles: 0,
+            trace: vec![trace(0.6), trace(0.7)],
+        };
+        let text = header(2) + &rows(&task, "proposed", 2, &[episode]);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 3);
+        let columns = lines[0].split(',').count();
+        assert!(lines.iter().all(|l| l.split(',').count() == columns));
+        // Controller 11 is mode 1's second target, "insert".
+        assert!(lines[1].starts_with("proposed,3,object_lost,0,0.500,11,1,\"insert\",0.60000"));
+        let last: Vec<&str> = lines[2].split(',').collect();
+        assert_eq!(last[5], "", "no choice follows the last observation");
+        assert_eq!(last[11], "0.10000", "pushed 10 cm from the start");
+        assert_eq!(last[15], "0.10000", "the one mode is 10 cm from the truth");
+        assert_eq!(&last[last.len() - 4..], &["", "", "", ""]);
+    }
+}
