@@ -169,6 +169,7 @@ pub fn train(
     let mut run = Run::new(task, plan, out)?;
     let random = run.random_stage()?;
     let mut greedy = run.reused_greedy()?;
+    run.first_fit_on_reused(&random, &greedy)?;
     let reused_random = if plan.reuse.is_some() {
         random.len()
     } else {
@@ -268,6 +269,23 @@ impl<'a> Run<'a> {
         Ok(random)
     }
 
+    /// With reused greedy episodes, the first network goes on to learn from them as well
+    /// (the plan's initial steps again), so that the first new round acts on everything
+    /// already known instead of on the random episodes alone.
+    fn first_fit_on_reused(
+        &mut self,
+        random: &[Episode],
+        greedy: &[Episode],
+    ) -> Result<(), TrainingError> {
+        if greedy.is_empty() {
+            return Ok(());
+        }
+        let steps = self.plan.initial_steps;
+        let label = "training on the reused greedy";
+        self.wall_s[1] += self.fit_all(random, greedy, steps, label)?;
+        Ok(())
+    }
+
     /// The greedy episodes of the reused folder, if it has any.
     fn reused_greedy(&self) -> Result<Vec<Episode>, TrainingError> {
         match &self.plan.reuse {
@@ -294,7 +312,8 @@ impl<'a> Run<'a> {
                 candidates.push((rate, self.trainer.online.clone()));
             }
             let steps = round_steps(self.plan.final_steps, rounds.len(), round);
-            self.fit_all(random, greedy, steps, &format!("training after {label}"))?;
+            self.wall_s[3] +=
+                self.fit_all(random, greedy, steps, &format!("training after {label}"))?;
         }
         Ok((success, candidates))
     }
@@ -342,20 +361,20 @@ impl<'a> Run<'a> {
         Ok(success)
     }
 
-    /// `steps` gradient steps on the random and greedy episodes together.
+    /// `steps` gradient steps on the random and greedy episodes together; returns the wall
+    /// time it took (s).
     fn fit_all(
         &mut self,
         random: &[Episode],
         greedy: &[Episode],
         steps: u32,
         label: &str,
-    ) -> Result<(), TrainingError> {
+    ) -> Result<f64, TrainingError> {
         let clock = Instant::now();
         let all: Vec<Episode> = random.iter().chain(greedy).cloned().collect();
         let data = TrainingData::new(&all, self.mirror);
         self.fit(&data.transitions(self.plan.costs), steps, label)?;
-        self.wall_s[3] += clock.elapsed().as_secs_f64();
-        Ok(())
+        Ok(clock.elapsed().as_secs_f64())
     }
 
     fn fit(&mut self, set: &[Transition], steps: u32, label: &str) -> Result<(), TrainingError> {
