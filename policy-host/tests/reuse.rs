@@ -1,0 +1,112 @@
+//! `proprio-train --reuse`: a run started from saved rollouts trains its first network on the
+//! reused greedy episodes as well as the random ones, and exports a model that loads.
+
+use std::path::{Path, PathBuf};
+
+use policy_host::cli::train::TrainCli;
+use policy_host::dataset::Rollouts;
+use policy_host::episode::{Episode, Outcome};
+use policy_host::train::train;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// PEG-IN-HOLE's belief features and controllers.
+const FEATURES: usize = 54;
+const CONTROLLERS: usize = 20;
+/// The loss curve has a point every 250 steps; these are multiples of it.
+const INITIAL_STEPS: u32 = 250;
+const FINAL_STEPS: u32 = 250;
+
+fn task_file() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks/peg-in-hole.toml")
+}
+
+/// Short episodes of small random features and actions.
+fn episodes(count: usize, seed: u64) -> Vec<Episode> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|i| {
+            let n = rng.random_range(1..6usize);
+            Episode {
+                seed: seed * 1000 + i as u64,
+                outcome: [Outcome::Success, Outcome::Timeout, Outcome::ObjectLost][i % 3],
+                observations: (0..=n)
+                    .map(|_| {
+                        (0..FEATURES)
+                            .map(|_| rng.random_range(-1.0..1.0f32))
+                            .collect()
+                    })
+                    .collect(),
+                actions: (0..n)
+                    .map(|_| rng.random_range(0..CONTROLLERS as u32))
+                    .collect(),
+                steps: 100 * n as u64,
+                starved_steps: 0,
+                fallback_cycles: 0,
+                trace: Vec::new(),
+            }
+        })
+        .collect()
+}
+
+fn save(dir: &Path, stage: &str, seed: u64) {
+    let rollouts = Rollouts {
+        feature_len: FEATURES,
+        n_controllers: CONTROLLERS,
+        episodes: episodes(12, seed),
+    };
+    rollouts
+        .save(&dir.join(format!("{stage}.episodes")))
+        .unwrap();
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("proprio-reuse-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Retrains (no new episodes) from `reuse`; returns the gradient steps taken.
+fn retrain(reuse: &Path, out: &Path) -> f64 {
+    let args: Vec<String> = [
+        "--task",
+        task_file().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--reuse",
+        reuse.to_str().unwrap(),
+        "--greedy-episodes",
+        "0",
+        "--initial-steps",
+        &INITIAL_STEPS.to_string(),
+        "--final-steps",
+        &FINAL_STEPS.to_string(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let cli = TrainCli::parse(&args).unwrap();
+    let mut plan = cli.plan;
+    plan.name = "reused".into();
+    let task = model::Task::load(&cli.task).unwrap();
+    let (_, report) = train(&task, &plan, out).unwrap();
+    assert!(report.model.exists(), "{}", report.model.display());
+    report.curve.last().expect("a curve").0
+}
+
+#[test]
+fn the_first_network_learns_from_reused_greedy_episodes_too() {
+    let only_random = temp_dir("random");
+    save(&only_random, "random", 1);
+    let both = temp_dir("both");
+    save(&both, "random", 1);
+    save(&both, "greedy", 2);
+
+    let steps_random = retrain(&only_random, &temp_dir("out-random"));
+    let steps_both = retrain(&both, &temp_dir("out-both"));
+    assert_eq!(steps_random, f64::from(INITIAL_STEPS + FINAL_STEPS));
+    assert_eq!(steps_both, f64::from(2 * INITIAL_STEPS + FINAL_STEPS));
+    for dir in ["random", "both", "out-random", "out-both"] {
+        let _ = std::fs::remove_dir_all(temp_dir(dir));
+    }
+}
