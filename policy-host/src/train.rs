@@ -795,6 +795,16 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         ""
     };
     let penalty = format!("{}{timeouts}", plan.costs.failure_penalty);
+    // With reused greedy episodes the first network takes its steps twice: on the random
+    // episodes, then on them and the reused greedy ones.
+    let reused_greedy = report.reused.1;
+    let first_steps = plan.initial_steps * if reused_greedy > 0 { 2 } else { 1 };
+    let new_greedy = report.episodes.1 - reused_greedy;
+    let greedy_count = if reused_greedy > 0 {
+        format!("{reused_greedy} reused + {new_greedy}")
+    } else {
+        new_greedy.to_string()
+    };
     format!(
         "# Training `{name}`\n\n\
          Task file `{task}`, observability {obs:?}, seed {seed}.{reuse}\n\n\
@@ -819,9 +829,9 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         seed = plan.seed,
         reuse = reuse_note(plan, report),
         re = report.episodes.0,
-        ge = report.episodes.1,
+        ge = greedy_count,
         eps = plan.greedy_epsilon,
-        is = plan.initial_steps,
+        is = first_steps,
         fs = plan.final_steps,
         batch = plan.dqn.batch,
         gamma = plan.dqn.gamma,
@@ -843,7 +853,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         validation = validation_note(report),
         mirror = plan.mirror_components,
         l0 = first_loss,
-        l1 = loss_at(plan.initial_steps as f64),
+        l1 = loss_at(first_steps as f64),
         l2_loss = loss_at(f64::INFINITY),
         tr = report.transitions.0,
         tg = report.transitions.1 - report.transitions.0,

@@ -66,8 +66,8 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// Retrains (no new episodes) from `reuse`; returns the gradient steps taken.
-fn retrain(reuse: &Path, out: &Path) -> f64 {
+/// Retrains (no new episodes) from `reuse`; returns the gradient steps taken and the report.
+fn retrain(reuse: &Path, out: &Path) -> (f64, String) {
     let args: Vec<String> = [
         "--task",
         task_file().to_str().unwrap(),
@@ -91,7 +91,8 @@ fn retrain(reuse: &Path, out: &Path) -> f64 {
     let task = model::Task::load(&cli.task).unwrap();
     let (_, report) = train(&task, &plan, out).unwrap();
     assert!(report.model.exists(), "{}", report.model.display());
-    report.curve.last().expect("a curve").0
+    let text = policy_host::train::report_markdown(&cli.task, &plan, &report);
+    (report.curve.last().expect("a curve").0, text)
 }
 
 #[test]
@@ -102,10 +103,21 @@ fn the_first_network_learns_from_reused_greedy_episodes_too() {
     save(&both, "random", 1);
     save(&both, "greedy", 2);
 
-    let steps_random = retrain(&only_random, &temp_dir("out-random"));
-    let steps_both = retrain(&both, &temp_dir("out-both"));
+    let (steps_random, report_random) = retrain(&only_random, &temp_dir("out-random"));
+    let (steps_both, report_both) = retrain(&both, &temp_dir("out-both"));
     assert_eq!(steps_random, f64::from(INITIAL_STEPS + FINAL_STEPS));
     assert_eq!(steps_both, f64::from(2 * INITIAL_STEPS + FINAL_STEPS));
+    // The report says what the first network learned from.
+    assert!(
+        report_random.contains("| greedy episodes (ε = 0.1) | 0 in 0 round(s) |"),
+        "{report_random}"
+    );
+    assert!(report_random.contains("| gradient steps (first, final) | 250, 250 |"));
+    assert!(
+        report_both.contains("| greedy episodes (ε = 0.1) | 12 reused + 0 in 0 round(s) |"),
+        "{report_both}"
+    );
+    assert!(report_both.contains("| gradient steps (first, final) | 500, 250 |"));
     for dir in ["random", "both", "out-random", "out-both"] {
         let _ = std::fs::remove_dir_all(temp_dir(dir));
     }
