@@ -98,6 +98,8 @@ pub struct EvalPlan {
     pub seed: u64,
     /// Exploration ε of the policies (0: greedy).
     pub epsilon: f64,
+    /// The simulated encoders' noise (deg), if not the task's encoder sigma.
+    pub measurement_sigma_deg: Option<f64>,
 }
 
 /// Runs `method` on the evaluation seeds; returns its scores and its episodes.
@@ -113,6 +115,7 @@ pub fn evaluate(
             ..Default::default()
         },
         rt: rt_loop::config::RtConfig::default(),
+        measurement_sigma_rad: plan.measurement_sigma_deg.map(f64::to_radians),
     };
     let runner = EpisodeRunner::new(task, settings.clone())?;
     let dt_s = task.physics.dt_s;

@@ -73,4 +73,13 @@ fn an_evaluation_needs_something_to_evaluate() {
         .err()
         .unwrap();
     assert!(e.contains("--encoder-sigma-scale"), "{e}");
+    assert_eq!(cli.plan.measurement_sigma_deg, None);
+    let exact = EvalCli::parse(&args(&["--task", "t", "--measurement-sigma-deg", "0.01"])).unwrap();
+    assert_eq!(exact.plan.measurement_sigma_deg, Some(0.01));
+    for bad in ["-1", "nan", "inf", "tiny"] {
+        let e = EvalCli::parse(&args(&["--task", "t", "--measurement-sigma-deg", bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--measurement-sigma-deg"), "{bad}: {e}");
+    }
 }

@@ -26,6 +26,7 @@ fn settings(observability: Observability, particles: usize) -> RunnerSettings {
             ..Default::default()
         },
         rt: rt_loop::config::RtConfig::default(),
+        measurement_sigma_rad: None,
     }
 }
 
@@ -62,6 +63,26 @@ fn lockstep_episodes_are_reproducible() {
     }
     assert_eq!(a.observations.len(), a.actions.len() + 1);
     assert!(a.observations.iter().all(|o| o.len() == 54));
+}
+
+#[test]
+fn the_simulated_encoder_noise_can_differ_from_the_filters_assumption() {
+    let cube = task("cube-on-table.toml");
+    let run = |measurement_sigma_rad| {
+        let mut s = settings(Observability::Partial, 20);
+        s.measurement_sigma_rad = measurement_sigma_rad;
+        let mut runner = EpisodeRunner::new(&cube, s).unwrap();
+        let mut chooser = RandomChooser::new(ChaCha8Rng::seed_from_u64(5));
+        runner.run(3, &mut chooser).unwrap()
+    };
+    let task_sigma = run(None);
+    let same = run(Some(cube.encoder.sigma_rad()));
+    let exact = run(Some(0.0));
+    assert_eq!(
+        task_sigma.observations, same.observations,
+        "None is the task's sigma"
+    );
+    assert_ne!(task_sigma.observations[1], exact.observations[1]);
 }
 
 #[test]

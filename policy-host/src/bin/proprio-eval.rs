@@ -23,7 +23,13 @@ fn run(cli: EvalCli) -> Result<(), String> {
         task_file: &cli.task,
         task: &task,
         plan: &cli.plan,
-        condition: format!("encoder sigma {:.1} deg", task.encoder.sigma_deg),
+        condition: match cli.plan.measurement_sigma_deg {
+            None => format!("encoder sigma {:.1} deg", task.encoder.sigma_deg),
+            Some(measured) => format!(
+                "encoder sigma {:.1} deg assumed by the filter, {measured} deg simulated",
+                task.encoder.sigma_deg
+            ),
+        },
     };
     let mut results = Vec::new();
     let mut table = String::new();

@@ -20,6 +20,8 @@ options:
   --particles N              the estimator's particles [300]
   --encoder-sigma-scale X    multiply the task's encoder sigma (2 for the paper's 2 sigma_nom) [1]
   --threads N                worker threads [2]
+  --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
+                             the task's encoder sigma [the task's encoder sigma]
   --seed N                   seed of the random method and of the policies' exploration [1]
   --epsilon X                the policies' exploration: a random controller with probability
                              X at each decision; 0 is greedy [0]
@@ -63,6 +65,7 @@ impl EvalCli {
                 "--epsilon",
                 "--out",
                 "--trace",
+                "--measurement-sigma-deg",
             ],
             USAGE,
         )?;
@@ -85,6 +88,7 @@ impl EvalCli {
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,
             epsilon: flags.fraction("--epsilon", 0.0)?,
+            measurement_sigma_deg: flags.optional_sigma_deg("--measurement-sigma-deg")?,
         };
         let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
         if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {

@@ -102,6 +102,17 @@ impl Flags {
         Ok(value)
     }
 
+    /// An optional angle in degrees that must be finite and not negative.
+    pub fn optional_sigma_deg(&self, flag: &str) -> Result<Option<f64>, String> {
+        let value: Option<f64> = self.optional(flag)?;
+        match value {
+            Some(v) if !(v.is_finite() && v >= 0.0) => Err(format!(
+                "{flag}: {v} must be a finite angle of 0 deg or more"
+            )),
+            _ => Ok(value),
+        }
+    }
+
     /// A path that must be given.
     pub fn required_path(&self, flag: &str) -> Result<PathBuf, String> {
         self.text(flag)

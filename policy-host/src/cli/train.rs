@@ -34,6 +34,8 @@ options:
   --particles N              the estimator's particles during training [30]
   --threads N                rollout worker threads [2]
   --seed N                   seed of everything [1]
+  --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
+                             the task's encoder sigma [the task's encoder sigma]
   --learning-rate X          Adam's learning rate [1e-4]
   --l2 X                     L2 kernel regularisation, coupled into the gradient [0.01]
   --target-update N          gradient steps between copies into the target network [500]
@@ -96,6 +98,7 @@ impl TrainCli {
                 "--learning-rate",
                 "--l2",
                 "--reuse",
+                "--measurement-sigma-deg",
                 "--failure-penalty",
                 "--timeout-is-failure",
             ],
@@ -129,6 +132,9 @@ impl TrainCli {
                     ..Default::default()
                 },
                 rt: rt_loop::config::RtConfig::default(),
+                measurement_sigma_rad: flags
+                    .optional_sigma_deg("--measurement-sigma-deg")?
+                    .map(f64::to_radians),
             },
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,

@@ -41,6 +41,10 @@ pub struct RunnerSettings {
     pub estimator: estimator::EstimatorConfig,
     /// The cycle's settings.
     pub rt: RtConfig,
+    /// The noise of the simulated encoders (rad); `None` draws it with the task's encoder
+    /// sigma, the same the filter assumes in its likelihood. The paper's σ_nom is the filter's
+    /// assumption; real encoders are far more precise.
+    pub measurement_sigma_rad: Option<f64>,
 }
 
 /// How an episode ended.
@@ -292,7 +296,10 @@ impl Run {
             stamp_ns: self.seq * Self::dt_ns(runner),
             episode: runner.episode_number,
         };
-        let sigma = runner.task.encoder.sigma_rad();
+        let sigma = runner
+            .settings
+            .measurement_sigma_rad
+            .unwrap_or_else(|| runner.task.encoder.sigma_rad());
         measure::joint_state(&runner.world, stamp, sigma, None, &mut self.rng_measure)
             .map_err(|e| EpisodeError::Internal(format!("measurement: {e}")))
     }
