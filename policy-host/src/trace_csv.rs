@@ -112,8 +112,7 @@ impl Row<'_> {
             None => (String::new(), String::new(), String::new()),
         };
         let o = &t.object_true;
-        let s = &self.start.object_true;
-        let pushed_m = (o.xyz_m[0] - s.xyz_m[0]).hypot(o.xyz_m[1] - s.xyz_m[1]);
+        let pushed_m = o.planar_distance_m(&self.start.object_true);
         let error = t
             .nearest_mode_error_m()
             .map_or(String::new(), |e| format!("{e:.5}"));

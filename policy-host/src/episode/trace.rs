@@ -24,6 +24,11 @@ impl PlanarPose {
             yaw_rad: pose.rotation.euler_angles().2,
         }
     }
+
+    /// The distance (m) to `other` in the table plane.
+    pub fn planar_distance_m(&self, other: &Self) -> f64 {
+        (self.xyz_m[0] - other.xyz_m[0]).hypot(self.xyz_m[1] - other.xyz_m[1])
+    }
 }
 
 /// One mode the controllers were built on.
@@ -83,13 +88,9 @@ impl DecisionTrace {
     pub fn nearest_mode_error_m(&self) -> Option<f64> {
         self.modes
             .iter()
-            .map(|m| planar_distance(&m.object, &self.object_true))
+            .map(|m| m.object.planar_distance_m(&self.object_true))
             .min_by(f64::total_cmp)
     }
-}
-
-fn planar_distance(a: &PlanarPose, b: &PlanarPose) -> f64 {
-    (a.xyz_m[0] - b.xyz_m[0]).hypot(a.xyz_m[1] - b.xyz_m[1])
 }
 
 #[cfg(test)]
