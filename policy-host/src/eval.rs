@@ -100,6 +100,19 @@ pub struct EvalPlan {
     pub epsilon: f64,
     /// The simulated encoders' noise (deg), if not the task's encoder sigma.
     pub measurement_sigma_deg: Option<f64>,
+    /// The estimator's solver substeps in the worlds with the arm, if not its default.
+    pub filter_substeps: Option<u32>,
+}
+
+/// The estimator's defaults with `particles` and, if given, `substeps` in the worlds with the
+/// arm.
+pub fn estimator_config(particles: usize, substeps: Option<u32>) -> estimator::EstimatorConfig {
+    let defaults = estimator::EstimatorConfig::default();
+    estimator::EstimatorConfig {
+        particles,
+        solver_iterations: substeps.or(defaults.solver_iterations),
+        ..defaults
+    }
 }
 
 /// Runs `method` on the evaluation seeds; returns its scores and its episodes.
@@ -110,10 +123,7 @@ pub fn evaluate(
 ) -> Result<(MethodResult, Vec<Episode>), EpisodeError> {
     let settings = RunnerSettings {
         observability: method.observability(),
-        estimator: estimator::EstimatorConfig {
-            particles: plan.particles,
-            ..Default::default()
-        },
+        estimator: estimator_config(plan.particles, plan.filter_substeps),
         rt: rt_loop::config::RtConfig::default(),
         measurement_sigma_rad: plan.measurement_sigma_deg.map(f64::to_radians),
     };
@@ -191,7 +201,8 @@ pub struct TableContext<'a> {
 pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
     let mut out = format!(
-        "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles, {} worker threads.\n\
+        "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles ({} solver substeps in \
+         the filter's worlds with the arm, {} in the simulated truth), {} worker threads.\n\
          Policies choose ε-greedily with ε = {}; cost: mean time to goal of the successful \
          episodes.\n\n\
          | method | success | cost (s) | timeout | load limit | object lost | wall time (s) | policy |\n\
@@ -202,6 +213,10 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         EVAL_SEED_BASE,
         EVAL_SEED_BASE + plan.episodes.saturating_sub(1) as u64,
         plan.particles,
+        estimator_config(plan.particles, plan.filter_substeps)
+            .solver_iterations
+            .unwrap_or(context.task.physics.solver_iterations),
+        context.task.physics.solver_iterations,
         plan.threads,
         plan.epsilon,
     );

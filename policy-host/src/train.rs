@@ -815,7 +815,8 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
          | γ | {gamma} |\n| Adam learning rate | {lr:e} |\n| L2 (coupled) | {l2} |\n\
          | target network copy every | {target} steps |\n| failure penalty | {penalty} |\n\
          | Monte-Carlo mix β | {beta} |\n\
-         | particles in training | {particles} |\n| rollout threads | {threads} |\n\n\
+         | particles in training | {particles} |\n\
+         | filter solver substeps (worlds with the arm) | {substeps} |\n| rollout threads | {threads} |\n\n\
          | stage | wall time (s) | result |\n|---|---|---|\n\
          | random episodes | {random_s:.0} | success {rs:.1}% |\n\
          | first training | {first_s:.0} | TD loss {l0} → {l1} |\n\
@@ -841,6 +842,11 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         beta = plan.dqn.monte_carlo_mix,
         penalty = penalty,
         particles = plan.runner.estimator.particles,
+        substeps = plan
+            .runner
+            .estimator
+            .solver_iterations
+            .map_or_else(|| "the task's".to_string(), |n| n.to_string()),
         threads = plan.threads,
         rs = 100.0 * report.random_success,
         gs = report

@@ -83,3 +83,33 @@ fn an_evaluation_needs_something_to_evaluate() {
         assert!(e.starts_with("--measurement-sigma-deg"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn the_filter_substeps_default_to_the_estimators_and_refuse_zero() {
+    let default = estimator::EstimatorConfig::default().solver_iterations;
+    let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
+    assert_eq!(eval.plan.filter_substeps, None);
+    let config = policy_host::eval::estimator_config(300, eval.plan.filter_substeps);
+    assert_eq!((config.particles, config.solver_iterations), (300, default));
+    let config = policy_host::eval::estimator_config(300, Some(4));
+    assert_eq!(config.solver_iterations, Some(4));
+    let train = TrainCli::parse(&args(&["--task", "t", "--out", "o"])).unwrap();
+    assert_eq!(train.plan.runner.estimator.solver_iterations, default);
+    let exact = TrainCli::parse(&args(&[
+        "--task",
+        "t",
+        "--out",
+        "o",
+        "--filter-substeps",
+        "4",
+    ]))
+    .unwrap();
+    assert_eq!(exact.plan.runner.estimator.solver_iterations, Some(4));
+    assert_eq!(exact.plan.runner.estimator.particles, 30);
+    for bad in ["0", "-2", "four"] {
+        let e = EvalCli::parse(&args(&["--task", "t", "--filter-substeps", bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--filter-substeps"), "{bad}: {e}");
+    }
+}

@@ -113,6 +113,18 @@ impl Flags {
         }
     }
 
+    /// The estimator's solver substeps in the worlds with the arm, if given: a count of 1 or
+    /// more.
+    pub fn optional_substeps(&self, flag: &str) -> Result<Option<u32>, String> {
+        let value: Option<u32> = self.optional(flag)?;
+        match value {
+            Some(0) => Err(format!(
+                "{flag}: 0 substeps cannot step a world; give 1 or more"
+            )),
+            _ => Ok(value),
+        }
+    }
+
     /// A path that must be given.
     pub fn required_path(&self, flag: &str) -> Result<PathBuf, String> {
         self.text(flag)

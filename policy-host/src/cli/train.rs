@@ -32,6 +32,8 @@ options:
   --initial-steps N          gradient steps on the random episodes [20000]
   --final-steps N            further gradient steps on both sets [20000]
   --particles N              the estimator's particles during training [30]
+  --filter-substeps N        solver substeps of the estimator's worlds with the arm; the
+                             simulated truth uses the task's [the estimator's default, 1]
   --threads N                rollout worker threads [2]
   --seed N                   seed of everything [1]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
@@ -101,6 +103,7 @@ impl TrainCli {
                 "--measurement-sigma-deg",
                 "--failure-penalty",
                 "--timeout-is-failure",
+                "--filter-substeps",
             ],
             USAGE,
         )?;
@@ -127,10 +130,10 @@ impl TrainCli {
             observability,
             runner: RunnerSettings {
                 observability,
-                estimator: estimator::EstimatorConfig {
-                    particles: flags.get("--particles", 30)?,
-                    ..Default::default()
-                },
+                estimator: crate::eval::estimator_config(
+                    flags.get("--particles", 30)?,
+                    flags.optional_substeps("--filter-substeps")?,
+                ),
                 rt: rt_loop::config::RtConfig::default(),
                 measurement_sigma_rad: flags
                     .optional_sigma_deg("--measurement-sigma-deg")?
