@@ -104,6 +104,15 @@ pub struct EvalPlan {
     pub filter_substeps: Option<u32>,
 }
 
+impl EvalPlan {
+    /// The solver substeps the filter's worlds with the arm take on `task`.
+    pub fn filter_substeps_for(&self, task: &Task) -> u32 {
+        estimator_config(self.particles, self.filter_substeps)
+            .solver_iterations
+            .unwrap_or(task.physics.solver_iterations)
+    }
+}
+
 /// The estimator's defaults with `particles` and, if given, `substeps` in the worlds with the
 /// arm.
 pub fn estimator_config(particles: usize, substeps: Option<u32>) -> estimator::EstimatorConfig {
@@ -213,9 +222,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         EVAL_SEED_BASE,
         EVAL_SEED_BASE + plan.episodes.saturating_sub(1) as u64,
         plan.particles,
-        estimator_config(plan.particles, plan.filter_substeps)
-            .solver_iterations
-            .unwrap_or(context.task.physics.solver_iterations),
+        plan.filter_substeps_for(context.task),
         context.task.physics.solver_iterations,
         plan.threads,
         plan.epsilon,

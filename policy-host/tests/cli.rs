@@ -93,6 +93,16 @@ fn the_filter_substeps_default_to_the_estimators_and_refuse_zero() {
     assert_eq!((config.particles, config.solver_iterations), (300, default));
     let config = policy_host::eval::estimator_config(300, Some(4));
     assert_eq!(config.solver_iterations, Some(4));
+    let task_file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks/peg-in-hole.toml");
+    let task = model::Task::load(&task_file).unwrap();
+    assert_eq!(task.physics.solver_iterations, 4);
+    assert_eq!(
+        eval.plan.filter_substeps_for(&task),
+        default.unwrap_or(task.physics.solver_iterations)
+    );
+    let exact_eval = EvalCli::parse(&args(&["--task", "t", "--filter-substeps", "4"])).unwrap();
+    assert_eq!(exact_eval.plan.filter_substeps_for(&task), 4);
     let train = TrainCli::parse(&args(&["--task", "t", "--out", "o"])).unwrap();
     assert_eq!(train.plan.runner.estimator.solver_iterations, default);
     let exact = TrainCli::parse(&args(&[
