@@ -225,11 +225,13 @@ impl EstimatorProcess {
 
     /// One line of what happened, and the step-time histogram written as `.hgrm`.
     pub fn finish(&self) -> String {
-        let path = self.params.output_dir.join("estimator-step_time.hgrm");
-        if let Err(e) = std::fs::create_dir_all(&self.params.output_dir)
-            .and_then(|()| ipc::histogram::write_hgrm(&path, &self.step_time))
-        {
-            eprintln!("proprio-estimator: cannot write {}: {e}", path.display());
+        let name = "estimator-step_time.hgrm";
+        let dir = &self.params.output_dir;
+        if let Err(e) = ipc::histogram::write_hgrm_in(dir, name, &self.step_time) {
+            eprintln!(
+                "proprio-estimator: cannot write {name} in {}: {e}",
+                dir.display()
+            );
         }
         let h = &self.step_time;
         let f = self.filter.counters();

@@ -54,6 +54,18 @@ pub fn summary(name: &str, h: &Histogram<u64>) -> String {
     )
 }
 
+/// Writes `h` as `<dir>/<file_name>`, creating `dir` first; returns the path written.
+pub fn write_hgrm_in(
+    dir: &Path,
+    file_name: &str,
+    h: &Histogram<u64>,
+) -> std::io::Result<std::path::PathBuf> {
+    std::fs::create_dir_all(dir)?;
+    let path = dir.join(file_name);
+    write_hgrm(&path, h)?;
+    Ok(path)
+}
+
 /// Writes `h` as a `.hgrm` percentile distribution, values in µs.
 pub fn write_hgrm(path: &Path, h: &Histogram<u64>) -> std::io::Result<()> {
     let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
@@ -98,4 +110,28 @@ pub fn write_hgrm(path: &Path, h: &Histogram<u64>) -> std::io::Result<()> {
         SUB_BUCKETS
     )?;
     out.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_hgrm_in_creates_the_folder_and_writes_the_distribution() {
+        let root = std::env::temp_dir().join(format!("proprio-hgrm-{}", std::process::id()));
+        let dir = root.join("nested/output");
+        let mut h = new_ns();
+        for v in [1_000, 2_000, 50_000] {
+            record(&mut h, v);
+        }
+        let path = write_hgrm_in(&dir, "x.hgrm", &h).unwrap();
+        assert_eq!(path, dir.join("x.hgrm"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("Percentile"), "{text}");
+        assert!(text.contains("Total count    =            3]"), "{text}");
+        // A file where the folder should be is an error, not a panic.
+        let blocked = write_hgrm_in(&path, "y.hgrm", &h);
+        assert!(blocked.is_err());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 }

@@ -296,11 +296,13 @@ impl PolicyHost {
 
     /// One line of what happened, and the latency histogram written as `.hgrm`.
     pub fn finish(&self) -> String {
-        let path = self.params.output_dir.join("policy-host-inference.hgrm");
-        if let Err(e) = std::fs::create_dir_all(&self.params.output_dir)
-            .and_then(|()| ipc::histogram::write_hgrm(&path, &self.latency))
-        {
-            eprintln!("proprio-policy-host: cannot write {}: {e}", path.display());
+        let name = "policy-host-inference.hgrm";
+        let dir = &self.params.output_dir;
+        if let Err(e) = ipc::histogram::write_hgrm_in(dir, name, &self.latency) {
+            eprintln!(
+                "proprio-policy-host: cannot write {name} in {}: {e}",
+                dir.display()
+            );
         }
         let c = &self.counters;
         format!(

@@ -64,12 +64,9 @@ pub fn write_all(
     prefix: &str,
     histograms: &Histograms,
 ) -> std::io::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)?;
-    let mut written = Vec::new();
-    for (name, h) in histograms.named() {
-        let path = dir.join(format!("{prefix}{name}.hgrm"));
-        write_hgrm(&path, h)?;
-        written.push(path);
-    }
-    Ok(written)
+    histograms
+        .named()
+        .into_iter()
+        .map(|(name, h)| ipc::histogram::write_hgrm_in(dir, &format!("{prefix}{name}.hgrm"), h))
+        .collect()
 }
