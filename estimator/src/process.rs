@@ -225,14 +225,13 @@ impl EstimatorProcess {
 
     /// One line of what happened, and the step-time histogram written as `.hgrm`.
     pub fn finish(&self) -> String {
-        let name = "estimator-step_time.hgrm";
         let dir = &self.params.output_dir;
-        if let Err(e) = ipc::histogram::write_hgrm_in(dir, name, &self.step_time) {
-            eprintln!(
-                "proprio-estimator: cannot write {name} in {}: {e}",
-                dir.display()
-            );
-        }
+        ipc::histogram::write_hgrm_or_report(
+            "proprio-estimator",
+            dir,
+            "estimator-step_time.hgrm",
+            &self.step_time,
+        );
         let h = &self.step_time;
         let f = self.filter.counters();
         format!(

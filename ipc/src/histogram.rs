@@ -66,6 +66,17 @@ pub fn write_hgrm_in(
     Ok(path)
 }
 
+/// [`write_hgrm_in`] at a process's exit: a failure is reported on stderr under `program`'s
+/// name, and the process goes on to print its summary.
+pub fn write_hgrm_or_report(program: &str, dir: &Path, file_name: &str, h: &Histogram<u64>) {
+    if let Err(e) = write_hgrm_in(dir, file_name, h) {
+        eprintln!(
+            "{program}: cannot write {file_name} in {}: {e}",
+            dir.display()
+        );
+    }
+}
+
 /// Writes `h` as a `.hgrm` percentile distribution, values in µs.
 pub fn write_hgrm(path: &Path, h: &Histogram<u64>) -> std::io::Result<()> {
     let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);

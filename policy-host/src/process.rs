@@ -296,14 +296,13 @@ impl PolicyHost {
 
     /// One line of what happened, and the latency histogram written as `.hgrm`.
     pub fn finish(&self) -> String {
-        let name = "policy-host-inference.hgrm";
         let dir = &self.params.output_dir;
-        if let Err(e) = ipc::histogram::write_hgrm_in(dir, name, &self.latency) {
-            eprintln!(
-                "proprio-policy-host: cannot write {name} in {}: {e}",
-                dir.display()
-            );
-        }
+        ipc::histogram::write_hgrm_or_report(
+            "proprio-policy-host",
+            dir,
+            "policy-host-inference.hgrm",
+            &self.latency,
+        );
         let c = &self.counters;
         format!(
             "choices {}, rejected {}, stale {}, inference failures {}, send failures {}; {}",
