@@ -112,6 +112,45 @@ fn out_of_range_values_name_field_and_expectation() {
 }
 
 #[test]
+fn transit_values_name_field_and_expectation() {
+    let cases = [
+        (
+            "height_m = 0.08",
+            "height_m = 0.0",
+            "transit.height_m",
+            "> 0",
+        ),
+        (
+            "capture_radius_m = 0.004",
+            "capture_radius_m = nan",
+            "transit.capture_radius_m",
+            "> 0",
+        ),
+        (
+            "funnel_slope = 0.1",
+            "funnel_slope = -0.1",
+            "transit.funnel_slope",
+            ">= 0",
+        ),
+        (
+            "lift_band_m = 0.01",
+            "lift_band_m = 0.08",
+            "transit.lift_band_m",
+            "less than height_m",
+        ),
+    ];
+    for (from, to, field, expected) in cases {
+        let shipped = shipped("peg-in-hole-guarded.toml");
+        assert!(shipped.contains(from), "{from}");
+        let err = error_of(&shipped.replacen(from, to, 1));
+        assert!(
+            err.contains(field) && err.contains(expected),
+            "{from} -> {to}: {err}"
+        );
+    }
+}
+
+#[test]
 fn robot_dependent_fields_are_checked_against_the_urdf() {
     let base = shipped("cube-on-table.toml");
     let short = base.replace(

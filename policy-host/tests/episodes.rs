@@ -108,12 +108,26 @@ fn with_the_pose_known_a_straight_insertion_succeeds() {
     }
 }
 
+/// Straight from one side's probe to the opposite one and back, several times.
+const SIDE_TO_SIDE: [usize; 16] = [2, 3, 3, 3, 5, 5, 5, 5, 3, 3, 3, 3, 5, 5, 5, 5];
+
+/// How far the part's true pose moved in the plane over an episode (m).
+fn pushed_m(episode: &policy_host::episode::Episode) -> f64 {
+    let (first, last) = (&episode.trace[0], episode.trace.last().unwrap());
+    (last.object_true.xyz_m[0] - first.object_true.xyz_m[0])
+        .hypot(last.object_true.xyz_m[1] - first.object_true.xyz_m[1])
+}
+
 #[test]
-fn pressing_through_the_hole_part_loses_it() {
+fn without_guarded_approaches_pressing_through_the_hole_part_loses_it() {
     // Straight from one side's probe to the opposite one drags the part along.
     let peg = task("peg-in-hole.toml");
+    assert!(
+        peg.controllers.transit.is_none(),
+        "the paper's straight controllers"
+    );
     let mut runner = EpisodeRunner::new(&peg, settings(Observability::Full, 1)).unwrap();
-    let mut script = Script(vec![2, 3, 3, 3, 5, 5, 5, 5, 3, 3, 3, 3, 5, 5, 5, 5], 0);
+    let mut script = Script(SIDE_TO_SIDE.to_vec(), 0);
     let episode = runner.run(1, &mut script).unwrap();
     assert_eq!(episode.outcome, Outcome::ObjectLost, "{episode:?}");
     // The trace shows it: one entry per observation, the truth as the one mode, and the
@@ -122,10 +136,25 @@ fn pressing_through_the_hole_part_loses_it() {
     let (first, last) = (&episode.trace[0], episode.trace.last().unwrap());
     assert!(episode.trace.iter().all(|t| t.modes.len() == 1));
     assert!(last.nearest_mode_error_m().unwrap() < 1e-9);
-    let pushed_m = (last.object_true.xyz_m[0] - first.object_true.xyz_m[0])
-        .hypot(last.object_true.xyz_m[1] - first.object_true.xyz_m[1]);
-    assert!(pushed_m > 0.15, "pushed {pushed_m} m");
+    assert!(pushed_m(&episode) > 0.15, "pushed {} m", pushed_m(&episode));
     assert!(last.time_s > first.time_s);
+}
+
+#[test]
+fn guarded_approaches_cross_over_the_hole_part() {
+    // The same script in the same scene with [controllers.transit]: each move lifts the peg
+    // over the walls, and the part stays where it lay until the episode times out.
+    let peg = task("peg-in-hole-guarded.toml");
+    assert!(peg.controllers.transit.is_some());
+    let mut runner = EpisodeRunner::new(&peg, settings(Observability::Full, 1)).unwrap();
+    let mut script = Script(SIDE_TO_SIDE.to_vec(), 0);
+    let episode = runner.run(1, &mut script).unwrap();
+    assert_eq!(episode.outcome, Outcome::Timeout, "{episode:?}");
+    assert!(
+        pushed_m(&episode) < 0.005,
+        "pushed {} m",
+        pushed_m(&episode)
+    );
 }
 
 #[test]

@@ -11,7 +11,7 @@ use shm_types::{Belief, CommandMode, ControllerChoice, JointCommand, JointState}
 
 use crate::config::SafeMode;
 use crate::controllers::cartesian::{self, CartesianParams, TaskError};
-use crate::controllers::grid::TargetGrid;
+use crate::controllers::grid::{GridTarget, TargetGrid};
 use crate::controllers::limits::{LimitParams, limit_rows};
 use crate::controllers::safe::{self, Retract};
 use crate::qp::{BoxQp, ClarabelQp, JointRows, QpFailure, QpProblem, QpSolver};
@@ -95,7 +95,7 @@ fn newer(candidate: &shm_types::MsgHeader, kept: &shm_types::MsgHeader) -> bool 
 const YIELD_OMEGA: f64 = 10.0;
 
 /// The selected Cartesian controller: its index and target.
-type Selection = (u32, nalgebra::Isometry3<f64>);
+type Selection = (u32, GridTarget);
 
 /// The cycle's state, all of it preallocated.
 pub struct Cycle {
@@ -384,21 +384,23 @@ impl Cycle {
         Ok((index, target))
     }
 
-    /// Builds and solves the Cartesian controller's QP at the reference.
+    /// Builds and solves the Cartesian controller's QP at the reference, toward this cycle's goal
+    /// (the target, or the waypoint of its guarded approach).
     fn solve_cartesian(
         &mut self,
         reference: &Reference,
-        target: &nalgebra::Isometry3<f64>,
+        target: &GridTarget,
         qp_ns: &mut u64,
     ) -> Result<(JointVector, TaskError), QpFailure> {
         let poses = self.robot.forward(&reference.q_rad);
+        let goal = self.grid.goal(target, &poses.pose_world_tcp);
         let error = cartesian::build_cost(
             &self.robot,
             &self.params.cartesian,
             &poses,
             &reference.q_rad,
             &reference.qd_rad_s,
-            target,
+            &goal,
             &mut self.problem,
         );
         self.problem.rows = self.rows;

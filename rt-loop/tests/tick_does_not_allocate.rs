@@ -20,6 +20,7 @@ use std::time::Duration;
 
 use common::*;
 use ipc::{Ipc, Notifier, Publisher, Subscriber};
+use model::task::TransitSpec;
 use rt_loop::config::{QpBackend, RtConfig, WakeMode};
 use rt_loop::process::{LoopParams, RtProcess};
 use rt_loop::setup::{self, RtPorts};
@@ -168,15 +169,30 @@ struct Counted {
     late: u64,
 }
 
+/// The cube task's controllers with guarded approaches (`[controllers.transit]`).
+const GUARDED: Option<TransitSpec> = Some(TransitSpec {
+    height_m: 0.12,
+    capture_radius_m: 0.004,
+    funnel_slope: 0.1,
+    lift_band_m: 0.01,
+});
+
 /// Runs `cycles` cycles of the process against the world, with the estimator silent during
 /// `silent` (so the cycle falls back to hold and hands a fault dump over), and returns what
-/// the RT side allocated and how it woke up.
-fn run(qp: QpBackend, wake: WakeMode, cycles: u64, silent: std::ops::Range<u64>) -> Counted {
+/// the RT side allocated and how it woke up. `transit` replaces the task's.
+fn run(
+    qp: QpBackend,
+    wake: WakeMode,
+    cycles: u64,
+    silent: std::ops::Range<u64>,
+    transit: Option<TransitSpec>,
+) -> Counted {
     let prefix = system_prefix(match wake {
         WakeMode::Event => "ev",
         WakeMode::Poll => "po",
     });
-    let task = cube_task();
+    let mut task = cube_task();
+    task.controllers.transit = transit;
     let config = RtConfig {
         qp_solver: qp,
         ..RtConfig::default()
@@ -275,7 +291,14 @@ fn system_prefix(label: &str) -> String {
 
 #[test]
 fn ten_thousand_cycles_do_not_allocate() {
-    let event = run(QpBackend::ActiveSet, WakeMode::Event, 10_000, 4_000..4_100);
+    // Guarded approaches: every controller's goal is a waypoint computed in the cycle.
+    let event = run(
+        QpBackend::ActiveSet,
+        WakeMode::Event,
+        10_000,
+        4_000..4_100,
+        GUARDED,
+    );
     println!(
         "event wake-up: {} allocations in 10000 cycles ({} of them woken by the notification, {} states late), {} fault dumps handed over",
         event.allocations, event.woken_by_event, event.late, event.dumps
@@ -290,7 +313,7 @@ fn ten_thousand_cycles_do_not_allocate() {
         event.woken_by_event,
         event.late
     );
-    let poll = run(QpBackend::ActiveSet, WakeMode::Poll, 2_000, 0..0);
+    let poll = run(QpBackend::ActiveSet, WakeMode::Poll, 2_000, 0..0, None);
     println!(
         "poll wake-up: {} allocations in 2000 cycles",
         poll.allocations
@@ -302,7 +325,7 @@ fn ten_thousand_cycles_do_not_allocate() {
 /// `dependencies-measured.md`. If a release stops doing so, this test says so.
 #[test]
 fn the_clarabel_backend_allocates_in_every_solve() {
-    let allocations = run(QpBackend::Clarabel, WakeMode::Event, 500, 0..0).allocations;
+    let allocations = run(QpBackend::Clarabel, WakeMode::Event, 500, 0..0, None).allocations;
     println!("clarabel: {allocations} allocations in 500 cycles");
     assert!(
         allocations >= 500,

@@ -124,6 +124,32 @@ pub struct ControllersSpec {
     /// The targets, each a TCP pose in the frame of an object mode.
     #[serde(default, rename = "target")]
     pub targets: Vec<TargetSpec>,
+    /// Guarded approaches: lift, cross at a safe height, then descend. Absent: every controller
+    /// drives straight to its target, as in the paper.
+    #[serde(default)]
+    pub transit: Option<TransitSpec>,
+}
+
+/// A guarded approach, in the frame of the target's object mode (z up from the object).
+///
+/// Let d be the TCP's horizontal distance to the target and z its height. The controller drives
+/// straight to the target while d ≤ `capture_radius_m` + `funnel_slope` · max(0, `height_m` − z):
+/// a funnel, wider lower down, so that small shifts of the belief do not interrupt a descent.
+/// Outside the funnel, below `height_m` − `lift_band_m`, it lifts straight up; higher, it
+/// crosses to above the target at `height_m` (or at the target's own height, if higher).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TransitSpec {
+    /// The crossing height above the object frame (m).
+    pub height_m: f64,
+    /// The funnel's radius at the crossing height (m).
+    pub capture_radius_m: f64,
+    /// How much the funnel widens per metre below the crossing height.
+    #[serde(default)]
+    pub funnel_slope: f64,
+    /// How far below the crossing height a lift may end and the crossing begin (m).
+    #[serde(default = "default_lift_band")]
+    pub lift_band_m: f64,
 }
 
 /// One Cartesian target of the grid.
@@ -373,6 +399,9 @@ pub struct PriorModeSpec {
 
 fn default_time_constant() -> f64 {
     0.2
+}
+fn default_lift_band() -> f64 {
+    0.01
 }
 fn default_action_period() -> f64 {
     0.5

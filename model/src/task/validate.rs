@@ -1,6 +1,6 @@
 //! Range checks of a parsed task file. Each failure names the field's dotted path.
 
-use super::{GoalSpec, ShapeSpec, TASK_FORMAT_VERSION, Task, TaskError};
+use super::{GoalSpec, ShapeSpec, TASK_FORMAT_VERSION, Task, TaskError, TransitSpec};
 use crate::robot::RobotModel;
 
 type Check = Result<(), TaskError>;
@@ -71,11 +71,31 @@ impl Task {
             let field = format!("controllers.target[{i}].pose");
             self.pose(&field, &target.pose.xyz_m, &target.pose.rpy_rad)?;
         }
+        if let Some(transit) = &c.transit {
+            self.validate_transit(transit)?;
+        }
         let capacity = shm_types::MAX_CONTROLLERS / shm_types::MAX_GMM_COMPONENTS;
         if c.targets.len() > capacity {
             return Err(self.invalid(
                 "controllers.target",
                 format!("at most {capacity} targets, found {}", c.targets.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_transit(&self, t: &TransitSpec) -> Check {
+        self.positive("controllers.transit.height_m", t.height_m)?;
+        self.positive("controllers.transit.capture_radius_m", t.capture_radius_m)?;
+        self.non_negative("controllers.transit.funnel_slope", t.funnel_slope)?;
+        self.non_negative("controllers.transit.lift_band_m", t.lift_band_m)?;
+        if t.lift_band_m >= t.height_m {
+            return Err(self.invalid(
+                "controllers.transit.lift_band_m",
+                format!(
+                    "less than height_m ({}), found {}",
+                    t.height_m, t.lift_band_m
+                ),
             ));
         }
         Ok(())

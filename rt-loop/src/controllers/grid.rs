@@ -2,15 +2,82 @@
 //!
 //! Target j of mode i is T_world_target = T_world_object(μ_o,i) · t_j, with t_j the TCP pose in
 //! the object frame from the task file. Controller index a selects mode a / n and target a % n.
+//!
+//! With a `[controllers.transit]` in the task, each cycle's goal is a waypoint on a guarded
+//! approach to the target instead of the target itself (see [`Transit`]).
 
-use model::task::ControllersSpec;
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use model::task::{ControllersSpec, TransitSpec};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 use shm_types::{Belief, GmmComponent, MAX_CONTROLLERS, MAX_GMM_COMPONENTS};
 
 /// The task's targets, in the object frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TargetGrid {
     targets: heapless::Vec<Isometry3<f64>, { MAX_CONTROLLERS / MAX_GMM_COMPONENTS }>,
+    transit: Option<Transit>,
+}
+
+/// A selected controller's target: its object mode and its pose in that mode's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridTarget {
+    /// T_world_object of the mode.
+    pub object: Isometry3<f64>,
+    /// t_j, the TCP target in the object frame.
+    pub in_object: Isometry3<f64>,
+}
+
+impl GridTarget {
+    /// T_world_target.
+    pub fn world(&self) -> Isometry3<f64> {
+        self.object * self.in_object
+    }
+}
+
+/// A guarded approach (the task's `[controllers.transit]`): lift, cross at a safe height, then
+/// descend, so that moving between targets does not sweep the tool through the object.
+///
+/// Stateless: the waypoint is a function of the TCP's pose in the object frame alone, so a
+/// controller switch or a shift of the belief never leaves a stale phase behind.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transit {
+    /// The crossing height above the object frame (m).
+    pub height_m: f64,
+    /// The funnel's radius at the crossing height (m).
+    pub capture_radius_m: f64,
+    /// The funnel's widening per metre below the crossing height.
+    pub funnel_slope: f64,
+    /// How far below the crossing height a lift may end (m).
+    pub lift_band_m: f64,
+}
+
+impl From<&TransitSpec> for Transit {
+    fn from(spec: &TransitSpec) -> Self {
+        Self {
+            height_m: spec.height_m,
+            capture_radius_m: spec.capture_radius_m,
+            funnel_slope: spec.funnel_slope,
+            lift_band_m: spec.lift_band_m,
+        }
+    }
+}
+
+impl Transit {
+    /// The waypoint, in the object frame, for a TCP at `tcp` heading to `target`.
+    pub fn waypoint(&self, tcp: &Point3<f64>, target: &Isometry3<f64>) -> Isometry3<f64> {
+        let goal = target.translation.vector;
+        let horizontal_m = (tcp.x - goal.x).hypot(tcp.y - goal.y);
+        let below_m = (self.height_m - tcp.z).max(0.0);
+        let funnel_m = self.capture_radius_m + self.funnel_slope * below_m;
+        if horizontal_m <= funnel_m {
+            return *target;
+        }
+        let (x, y, z) = if tcp.z < self.height_m - self.lift_band_m {
+            (tcp.x, tcp.y, self.height_m)
+        } else {
+            (goal.x, goal.y, self.height_m.max(goal.z))
+        };
+        Isometry3::from_parts(Translation3::new(x, y, z), target.rotation)
+    }
 }
 
 /// Why a controller index does not name a controller of the current belief.
@@ -34,7 +101,13 @@ impl TargetGrid {
         if targets.is_empty() {
             return Err("the task defines no [[controllers.target]]".to_string());
         }
-        Ok(Self { targets })
+        let transit = spec.transit.as_ref().map(Transit::from);
+        Ok(Self { targets, transit })
+    }
+
+    /// The guarded approach, if the task defines one.
+    pub fn transit(&self) -> Option<&Transit> {
+        self.transit.as_ref()
     }
 
     /// Targets per object mode, n.
@@ -47,8 +120,8 @@ impl TargetGrid {
         self.targets.len() * components
     }
 
-    /// The world pose of controller `index`'s target under `belief`.
-    pub fn target(&self, belief: &Belief, index: u32) -> Result<Isometry3<f64>, OutOfRange> {
+    /// Controller `index`'s target under `belief`.
+    pub fn target(&self, belief: &Belief, index: u32) -> Result<GridTarget, OutOfRange> {
         let n = self.targets.len();
         let n_controllers = self.n_controllers(belief.components().len());
         let a = index as usize;
@@ -58,8 +131,24 @@ impl TargetGrid {
                 n_controllers: n_controllers as u32,
             });
         }
-        let mode = object_pose(&belief.components()[a / n]);
-        Ok(mode * self.targets[a % n])
+        Ok(GridTarget {
+            object: object_pose(&belief.components()[a / n]),
+            in_object: self.targets[a % n],
+        })
+    }
+
+    /// This cycle's goal in the world for a TCP at `pose_world_tcp` heading to `target`: the
+    /// target itself, or the guarded approach's waypoint.
+    pub fn goal(&self, target: &GridTarget, pose_world_tcp: &Isometry3<f64>) -> Isometry3<f64> {
+        match &self.transit {
+            None => target.world(),
+            Some(transit) => {
+                let tcp = target
+                    .object
+                    .inverse_transform_point(&Point3::from(pose_world_tcp.translation.vector));
+                target.object * transit.waypoint(&tcp, &target.in_object)
+            }
+        }
     }
 }
 
@@ -71,4 +160,108 @@ pub fn object_pose(component: &GmmComponent) -> Isometry3<f64> {
         Translation3::new(px, py, pz),
         UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRANSIT: Transit = Transit {
+        height_m: 0.09,
+        capture_radius_m: 0.004,
+        funnel_slope: 0.1,
+        lift_band_m: 0.01,
+    };
+
+    fn at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
+        Isometry3::translation(x, y, z)
+    }
+
+    fn position(pose: &Isometry3<f64>) -> [f64; 3] {
+        let v = pose.translation.vector;
+        [v.x, v.y, v.z]
+    }
+
+    #[test]
+    fn low_and_far_from_the_target_lifts_straight_up() {
+        let probe = at(-0.0775, 0.0, 0.03);
+        let waypoint = TRANSIT.waypoint(&Point3::new(0.0775, 0.0, 0.03), &probe);
+        assert_eq!(position(&waypoint), [0.0775, 0.0, 0.09]);
+    }
+
+    #[test]
+    fn high_and_far_crosses_at_the_transit_height() {
+        let probe = at(-0.0775, 0.0, 0.03);
+        let waypoint = TRANSIT.waypoint(&Point3::new(0.0775, 0.0, 0.085), &probe);
+        assert_eq!(position(&waypoint), [-0.0775, 0.0, 0.09]);
+        // A target above the crossing height is crossed to at its own height.
+        let above = at(0.0, 0.0, 0.12);
+        let waypoint = TRANSIT.waypoint(&Point3::new(0.0775, 0.0, 0.1), &above);
+        assert_eq!(position(&waypoint), [0.0, 0.0, 0.12]);
+    }
+
+    #[test]
+    fn inside_the_funnel_drives_to_the_target() {
+        let insert = at(0.0, 0.0, 0.005);
+        // 3 mm off at the crossing height: inside the 4 mm capture radius.
+        assert_eq!(
+            TRANSIT.waypoint(&Point3::new(0.003, 0.0, 0.09), &insert),
+            insert
+        );
+        // 6 mm off 4 cm lower: the funnel is 4 + 0.1 * 40 = 8 mm wide there.
+        assert_eq!(
+            TRANSIT.waypoint(&Point3::new(0.0, 0.006, 0.05), &insert),
+            insert
+        );
+        // 1 cm off at the same height: outside, so it lifts.
+        let lifted = TRANSIT.waypoint(&Point3::new(0.0, 0.01, 0.05), &insert);
+        assert_eq!(position(&lifted), [0.0, 0.01, 0.09]);
+    }
+
+    #[test]
+    fn the_waypoint_keeps_the_target_orientation() {
+        let down = UnitQuaternion::from_euler_angles(0.0, std::f64::consts::PI, 0.0);
+        let probe = Isometry3::from_parts(Translation3::new(0.0775, 0.0, 0.03), down);
+        let waypoint = TRANSIT.waypoint(&Point3::new(-0.0775, 0.0, 0.03), &probe);
+        assert_eq!(waypoint.rotation, down);
+    }
+
+    #[test]
+    fn the_goal_is_the_waypoint_in_the_world() {
+        let spec = ControllersSpec {
+            time_constant_s: 0.2,
+            targets: vec![model::task::TargetSpec {
+                name: "probe".to_string(),
+                pose: model::task::PoseSpec {
+                    xyz_m: [0.0775, 0.0, 0.03],
+                    rpy_rad: [0.0, 0.0, 0.0],
+                },
+            }],
+            transit: Some(TransitSpec {
+                height_m: 0.09,
+                capture_radius_m: 0.004,
+                funnel_slope: 0.1,
+                lift_band_m: 0.01,
+            }),
+        };
+        let grid = TargetGrid::new(&spec).unwrap();
+        let yaw = UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let object = Isometry3::from_parts(Translation3::new(0.6, 0.0, 0.0), yaw);
+        let target = GridTarget {
+            object,
+            in_object: at(0.0775, 0.0, 0.03),
+        };
+        // The TCP at the object's -x probe, low: lift in place, in world coordinates.
+        let tcp_world = object * at(-0.0775, 0.0, 0.03);
+        let goal = grid.goal(&target, &tcp_world);
+        let expected = object * at(-0.0775, 0.0, 0.09);
+        assert!((goal.translation.vector - expected.translation.vector).norm() < 1e-12);
+        // Without a transit the goal is the target.
+        let direct = TargetGrid::new(&ControllersSpec {
+            transit: None,
+            ..spec
+        })
+        .unwrap();
+        assert_eq!(direct.goal(&target, &tcp_world), target.world());
+    }
 }
