@@ -151,7 +151,13 @@ pub fn evaluate(
             },
             Some(policy.clone()),
         ),
-        Method::Random => (ChooserSpec::Random { seed: plan.seed }, None),
+        Method::Random => (
+            ChooserSpec::Random {
+                seed: plan.seed,
+                hold_max: 1,
+            },
+            None,
+        ),
     };
     let episodes = run_episodes(task, &settings, &seeds, spec, plan.threads, method.label())?;
     let result = summarise(

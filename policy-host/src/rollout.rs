@@ -22,6 +22,8 @@ pub enum ChooserSpec<'a> {
     Random {
         /// Seed of the choices.
         seed: u64,
+        /// Each random controller is kept for up to this many decisions (1: switch at each).
+        hold_max: u32,
     },
     /// Greedy in a network, with exploration ε.
     Greedy {
@@ -29,6 +31,8 @@ pub enum ChooserSpec<'a> {
         network: &'a QNetwork,
         /// ε.
         epsilon: f64,
+        /// Each exploring controller is kept for up to this many decisions.
+        hold_max: u32,
         /// Seed of the exploration.
         seed: u64,
     },
@@ -132,19 +136,24 @@ fn work(
                 chooser.reseed(stream(base));
                 runner.run(*seed, chooser as &mut dyn Chooser)?
             }
-            (ChooserSpec::Random { seed: base }, None) => {
-                runner.run(*seed, &mut RandomChooser::new(stream(base)))?
-            }
+            (
+                ChooserSpec::Random {
+                    seed: base,
+                    hold_max,
+                },
+                None,
+            ) => runner.run(*seed, &mut RandomChooser::with_hold(stream(base), hold_max))?,
             (
                 ChooserSpec::Greedy {
                     network,
                     epsilon,
+                    hold_max,
                     seed: base,
                 },
                 None,
             ) => runner.run(
                 *seed,
-                &mut GreedyChooser::new(network, epsilon, stream(base)),
+                &mut GreedyChooser::new(network, epsilon, hold_max, stream(base)),
             )?,
             (ChooserSpec::Policy { .. }, None) | (_, Some(_)) => {
                 return Err(EpisodeError::Internal("the policy was not loaded".into()));

@@ -57,6 +57,10 @@ pub struct TrainingPlan {
     pub validation_episodes: usize,
     /// Exploration in the greedy episodes.
     pub greedy_epsilon: f64,
+    /// Each random controller, in the random episodes and the greedy episodes' exploration, is
+    /// kept for a uniformly drawn 1..=this many decisions (1: the paper's switching at every
+    /// decision). See `episode::chooser::RandomChooser`.
+    pub exploration_hold: u32,
     /// Gradient steps on the random episodes.
     pub initial_steps: u32,
     /// Further gradient steps on both sets.
@@ -248,6 +252,7 @@ impl<'a> Run<'a> {
         let clock = Instant::now();
         let spec = ChooserSpec::Random {
             seed: self.plan.seed,
+            hold_max: self.plan.exploration_hold,
         };
         let random = stage_rollouts(
             self.task,
@@ -410,6 +415,7 @@ fn greedy_episodes(
     let spec = ChooserSpec::Greedy {
         network,
         epsilon: plan.greedy_epsilon,
+        hold_max: plan.exploration_hold,
         seed: plan.seed,
     };
     Ok(run_episodes(
@@ -810,6 +816,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
          Task file `{task}`, observability {obs:?}, seed {seed}.{reuse}\n\n\
          | setting | value |\n|---|---|\n\
          | random episodes | {re} |\n| greedy episodes (ε = {eps}) | {ge} in {rounds} round(s) |\n\
+         | exploration: each random controller held for | 1..={hold} decisions |\n\
          | components mirrored | {mirror} |\n\
          | gradient steps (first, final) | {is}, {fs} |\n| batch | {batch} |\n\
          | γ | {gamma} |\n| Adam learning rate | {lr:e} |\n| L2 (coupled) | {l2} |\n\
@@ -832,6 +839,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         re = report.episodes.0,
         ge = greedy_count,
         eps = plan.greedy_epsilon,
+        hold = plan.exploration_hold,
         is = first_steps,
         fs = plan.final_steps,
         batch = plan.dqn.batch,

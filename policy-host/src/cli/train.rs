@@ -29,6 +29,9 @@ options:
   --mirror-components BOOL   also train on each belief episode with its two components
                              swapped (the task does not depend on their order) [false]
   --epsilon X                exploration in the greedy episodes [0.1]
+  --exploration-hold N       keep each random controller (random episodes, exploration) for
+                             1..=N decisions, drawn uniformly; for controllers that need more
+                             than one decision period to arrive [1: switch at each decision]
   --initial-steps N          gradient steps on the random episodes [20000]
   --final-steps N            further gradient steps on both sets [20000]
   --particles N              the estimator's particles during training [30]
@@ -92,6 +95,7 @@ impl TrainCli {
                 "--monte-carlo-mix",
                 "--huber-delta",
                 "--epsilon",
+                "--exploration-hold",
                 "--initial-steps",
                 "--final-steps",
                 "--particles",
@@ -125,6 +129,7 @@ impl TrainCli {
             mirror_components: flags.get("--mirror-components", false)?,
             validation_episodes: flags.get("--validation-episodes", 0)?,
             greedy_epsilon: flags.fraction("--epsilon", 0.1)?,
+            exploration_hold: flags.get("--exploration-hold", 1)?,
             initial_steps: flags.get("--initial-steps", 20_000)?,
             final_steps: flags.get("--final-steps", 20_000)?,
             observability,
@@ -152,8 +157,13 @@ impl TrainCli {
         if plan.runner.estimator.particles < 2 || plan.threads == 0 {
             return Err("--particles must be at least 2 and --threads at least 1".into());
         }
-        if plan.greedy_rounds == 0 || plan.dqn.target_update_steps == 0 {
-            return Err("--greedy-rounds and --target-update must be at least 1".into());
+        if plan.greedy_rounds == 0
+            || plan.dqn.target_update_steps == 0
+            || plan.exploration_hold == 0
+        {
+            return Err(
+                "--greedy-rounds, --target-update and --exploration-hold must be at least 1".into(),
+            );
         }
         Ok(Self {
             task: flags.required_path("--task")?,

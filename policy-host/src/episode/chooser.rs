@@ -22,46 +22,115 @@ pub trait Chooser {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError>;
 }
 
-/// Uniformly random switching.
+/// Uniformly random switching. With a hold of H > 1, each random controller is kept for a
+/// uniformly drawn 1..=H decisions: temporally extended exploration (Dabney et al. 2021,
+/// "Temporally-extended ε-greedy exploration"), so that a controller that needs more than one
+/// decision period to reach its target gets there now and then. H = 1 is the paper's random
+/// switching and draws exactly the same numbers as before holds existed.
 pub struct RandomChooser<R: Rng> {
     rng: R,
+    hold: Hold,
 }
 
 impl<R: Rng> RandomChooser<R> {
-    /// A chooser drawing from `rng`.
+    /// A chooser drawing from `rng`, switching at every decision.
     pub fn new(rng: R) -> Self {
-        Self { rng }
+        Self::with_hold(rng, 1)
+    }
+
+    /// A chooser drawing from `rng` that keeps each controller for up to `hold_max` decisions.
+    pub fn with_hold(rng: R, hold_max: u32) -> Self {
+        Self {
+            rng,
+            hold: Hold::new(hold_max),
+        }
     }
 }
 
 impl<R: Rng> Chooser for RandomChooser<R> {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
-        Ok(self.rng.random_range(0..decision.n_controllers))
+        if let Some(action) = self.hold.next() {
+            return Ok(action);
+        }
+        let action = self.rng.random_range(0..decision.n_controllers);
+        self.hold.start(action, &mut self.rng);
+        Ok(action)
     }
 }
 
-/// The argmax of a network's Q-values, or with probability ε a random controller.
+/// A random controller kept for a drawn number of decisions.
+#[derive(Clone, Copy, Debug)]
+struct Hold {
+    max: u32,
+    action: usize,
+    left: u32,
+}
+
+impl Hold {
+    fn new(max: u32) -> Self {
+        Self {
+            max: max.max(1),
+            action: 0,
+            left: 0,
+        }
+    }
+
+    /// The held controller, if a hold is still running.
+    fn next(&mut self) -> Option<usize> {
+        if self.left == 0 {
+            return None;
+        }
+        self.left -= 1;
+        Some(self.action)
+    }
+
+    /// Holds `action` for 1..=max decisions, this one included; draws nothing if max is 1.
+    fn start(&mut self, action: usize, rng: &mut impl Rng) {
+        let decisions = if self.max > 1 {
+            rng.random_range(1..=self.max)
+        } else {
+            1
+        };
+        self.action = action;
+        self.left = decisions - 1;
+    }
+}
+
+/// The argmax of a network's Q-values, or with probability ε a random controller (held as in
+/// [`RandomChooser`]).
 pub struct GreedyChooser<'a, R: Rng> {
     network: &'a QNetwork,
     epsilon: f64,
     rng: R,
+    hold: Hold,
 }
 
 impl<'a, R: Rng> GreedyChooser<'a, R> {
-    /// Greedy in `network` with exploration `epsilon`.
-    pub fn new(network: &'a QNetwork, epsilon: f64, rng: R) -> Self {
+    /// Greedy in `network` with exploration `epsilon`, each random controller kept for up to
+    /// `hold_max` decisions.
+    pub fn new(network: &'a QNetwork, epsilon: f64, hold_max: u32, rng: R) -> Self {
         Self {
             network,
             epsilon,
             rng,
+            hold: Hold::new(hold_max),
         }
     }
 }
 
 impl<R: Rng> Chooser for GreedyChooser<'_, R> {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
+        if let Some(action) = self.hold.next() {
+            return Ok(action);
+        }
         let q = self.network.q_values_one(decision.features);
-        Ok(explore(&q, self.epsilon, &mut self.rng))
+        let explored = self.epsilon > 0.0 && self.rng.random::<f64>() < self.epsilon;
+        if !explored {
+            return Ok(argmax(&q));
+        }
+        let action = self.rng.random_range(0..q.len());
+        self.hold.start(action, &mut self.rng);
+        Ok(action)
     }
 }
 
@@ -156,5 +225,31 @@ mod tests {
             seen[explore(&q, 1.0, &mut rng)] += 1;
         }
         assert!(seen.iter().all(|n| (800..1200).contains(n)), "{seen:?}");
+    }
+
+    fn decisions(chooser: &mut dyn Chooser, n: usize) -> Vec<usize> {
+        let decision = Decision {
+            features: &[],
+            n_controllers: 20,
+        };
+        (0..n).map(|_| chooser.choose(&decision).unwrap()).collect()
+    }
+
+    #[test]
+    fn a_hold_of_one_is_plain_random_switching() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let plain: Vec<usize> = (0..500).map(|_| rng.random_range(0..20)).collect();
+        let mut chooser = RandomChooser::new(ChaCha8Rng::seed_from_u64(9));
+        assert_eq!(decisions(&mut chooser, 500), plain);
+    }
+
+    #[test]
+    fn a_hold_keeps_random_controllers_for_several_decisions() {
+        let mut chooser = RandomChooser::with_hold(ChaCha8Rng::seed_from_u64(9), 5);
+        let chosen = decisions(&mut chooser, 10_000);
+        let switches = chosen.windows(2).filter(|w| w[0] != w[1]).count();
+        // Holds of 1..=5 decisions, 3 on average: about 3,333 draws, 95% of them a change.
+        assert!((2_800..3_500).contains(&switches), "{switches} switches");
+        assert!(chosen.iter().all(|&a| a < 20));
     }
 }
