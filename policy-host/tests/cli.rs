@@ -123,3 +123,19 @@ fn the_filter_substeps_default_to_the_estimators_and_refuse_zero() {
         assert!(e.starts_with("--filter-substeps"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
+    let train = |extra: &[&str]| {
+        let mut all = vec!["--task", "t", "--out", "o"];
+        all.extend_from_slice(extra);
+        TrainCli::parse(&args(&all))
+    };
+    assert_eq!(train(&[]).unwrap().plan.exploration_hold, 1);
+    let held = train(&["--exploration-hold", "8"]).unwrap();
+    assert_eq!(held.plan.exploration_hold, 8);
+    let e = train(&["--exploration-hold", "0"]).err().unwrap();
+    assert!(e.contains("--exploration-hold"), "{e}");
+    let e = train(&["--exploration-hold", "eight"]).err().unwrap();
+    assert!(e.contains("--exploration-hold"), "{e}");
+}
