@@ -105,11 +105,6 @@ impl TargetGrid {
         Ok(Self { targets, transit })
     }
 
-    /// The guarded approach, if the task defines one.
-    pub fn transit(&self) -> Option<&Transit> {
-        self.transit.as_ref()
-    }
-
     /// Targets per object mode, n.
     pub fn per_mode(&self) -> usize {
         self.targets.len()
