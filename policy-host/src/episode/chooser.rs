@@ -49,12 +49,10 @@ impl<R: Rng> RandomChooser<R> {
 
 impl<R: Rng> Chooser for RandomChooser<R> {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
-        if let Some(action) = self.hold.next() {
-            return Ok(action);
-        }
-        let action = self.rng.random_range(0..decision.n_controllers);
-        self.hold.start(action, &mut self.rng);
-        Ok(action)
+        Ok(match self.hold.next() {
+            Some(action) => action,
+            None => self.hold.draw(decision.n_controllers, &mut self.rng),
+        })
     }
 }
 
@@ -84,15 +82,17 @@ impl Hold {
         Some(self.action)
     }
 
-    /// Holds `action` for 1..=max decisions, this one included; draws nothing if max is 1.
-    fn start(&mut self, action: usize, rng: &mut impl Rng) {
+    /// Draws a controller of `n` and holds it for 1..=max decisions, this one included; draws
+    /// no length if max is 1.
+    fn draw(&mut self, n: usize, rng: &mut impl Rng) -> usize {
+        self.action = rng.random_range(0..n);
         let decisions = if self.max > 1 {
             rng.random_range(1..=self.max)
         } else {
             1
         };
-        self.action = action;
         self.left = decisions - 1;
+        self.action
     }
 }
 
@@ -124,13 +124,11 @@ impl<R: Rng> Chooser for GreedyChooser<'_, R> {
             return Ok(action);
         }
         let q = self.network.q_values_one(decision.features);
-        let explored = self.epsilon > 0.0 && self.rng.random::<f64>() < self.epsilon;
-        if !explored {
-            return Ok(argmax(&q));
-        }
-        let action = self.rng.random_range(0..q.len());
-        self.hold.start(action, &mut self.rng);
-        Ok(action)
+        Ok(if explores(self.epsilon, &mut self.rng) {
+            self.hold.draw(q.len(), &mut self.rng)
+        } else {
+            argmax(&q)
+        })
     }
 }
 
@@ -189,10 +187,15 @@ pub const SHIPPED_EPSILON: f64 = 0.1;
 /// deterministic choice on such features can repeat one controller whose target is already
 /// reached until the episode times out, where a random action now and then moves on.
 pub fn explore(q: &[f32], epsilon: f64, rng: &mut impl Rng) -> usize {
-    if epsilon > 0.0 && rng.random::<f64>() < epsilon {
+    if explores(epsilon, rng) {
         return rng.random_range(0..q.len());
     }
     argmax(q)
+}
+
+/// Whether this decision explores: true with probability `epsilon`; draws nothing at ε = 0.
+fn explores(epsilon: f64, rng: &mut impl Rng) -> bool {
+    epsilon > 0.0 && rng.random::<f64>() < epsilon
 }
 
 /// The index of the largest value (the first of equals).
