@@ -45,6 +45,7 @@ impl ComponentShape {
                 .iter()
                 .map(|t| DecisionTrace {
                     modes: t.modes.iter().rev().copied().collect(),
+                    q_values: reverse_blocks(&t.q_values, self.targets_per_component),
                     ..t.clone()
                 })
                 .collect(),
@@ -53,12 +54,7 @@ impl ComponentShape {
     }
 
     fn reverse_observation(&self, observation: &[f32]) -> Vec<f32> {
-        observation
-            .chunks_exact(self.per_component)
-            .rev()
-            .flatten()
-            .copied()
-            .collect()
+        reverse_blocks(observation, self.per_component)
     }
 
     fn reverse_action(&self, action: u32) -> u32 {
@@ -66,6 +62,16 @@ impl ComponentShape {
         let (component, target) = (action / n, action % n);
         (self.n_components as u32 - 1 - component) * n + target
     }
+}
+
+/// `values` with its blocks of `block` values in reverse order.
+fn reverse_blocks(values: &[f32], block: usize) -> Vec<f32> {
+    values
+        .chunks_exact(block.max(1))
+        .rev()
+        .flatten()
+        .copied()
+        .collect()
 }
 
 #[cfg(test)]
@@ -105,6 +111,12 @@ mod tests {
         // Target 1 of component 0 is target 1 of component 1 once the two swap places.
         assert_eq!(mirrored.actions, vec![5]);
         assert_eq!(shape().reverse_action(6), 2);
+        // Q-values in a trace follow their controllers, a block of targets per component.
+        let q = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0];
+        assert_eq!(
+            reverse_blocks(&q, 4),
+            [5.0, 6.0, 7.0, 8.0, 1.0, 2.0, 3.0, 4.0]
+        );
         assert_eq!((mirrored.seed, mirrored.outcome), (7, Outcome::Success));
     }
 

@@ -4,8 +4,9 @@
 //!
 //! Columns: `method, seed, outcome, decision, time_s, controller, mode, target, object_x_m,
 //! object_y_m, object_yaw_rad, pushed_m, tcp_x_m, tcp_y_m, tcp_z_m, nearest_mode_error_m,
-//! entropy_nat, ess`, then `heft, x_m, y_m, yaw_rad` for each mode (`mode0_heft, ...`). The row
-//! of the last observation has an empty controller: no choice followed it. `pushed_m` is the
+//! entropy_nat, ess`, then `heft, x_m, y_m, yaw_rad` for each mode (`mode0_heft, ...`), then
+//! the chooser's Q-value of each controller (`q0, q1, ...`; empty for random switching). The row
+//! of the last observation has an empty controller and no Q-values: no choice followed it. `pushed_m` is the
 //! object's distance in the table plane from where it started.
 
 use std::fmt::Write;
@@ -19,22 +20,31 @@ use crate::episode::{DecisionTrace, Episode, Outcome};
 /// A trace file, written a method at a time so that a long evaluation keeps what it has done.
 pub struct TraceFile {
     path: PathBuf,
-    modes: usize,
+    columns: Columns,
+}
+
+/// How many mode and Q-value columns each row has.
+#[derive(Clone, Copy, Debug)]
+pub struct Columns {
+    /// Mode columns (4 each).
+    pub modes: usize,
+    /// Q-value columns, one per controller.
+    pub controllers: usize,
 }
 
 impl TraceFile {
-    /// Creates (or truncates) `path` and writes the header for `modes` modes per decision.
-    pub fn create(path: &Path, modes: usize) -> Result<Self, String> {
-        std::fs::write(path, header(modes)).map_err(|e| format!("{}: {e}", path.display()))?;
+    /// Creates (or truncates) `path` and writes the header for `columns`.
+    pub fn create(path: &Path, columns: Columns) -> Result<Self, String> {
+        std::fs::write(path, header(columns)).map_err(|e| format!("{}: {e}", path.display()))?;
         Ok(Self {
             path: path.to_path_buf(),
-            modes,
+            columns,
         })
     }
 
     /// Appends the rows of `episodes` under `method`.
     pub fn append(&self, task: &Task, method: &str, episodes: &[Episode]) -> Result<(), String> {
-        let text = rows(task, method, self.modes, episodes);
+        let text = rows(task, method, self.columns, episodes);
         std::fs::OpenOptions::new()
             .append(true)
             .open(&self.path)
@@ -43,22 +53,25 @@ impl TraceFile {
     }
 }
 
-/// The header line for traces with `modes` modes per decision.
-pub fn header(modes: usize) -> String {
+/// The header line for traces with `columns`.
+pub fn header(columns: Columns) -> String {
     let mut out = String::from(
         "method,seed,outcome,decision,time_s,controller,mode,target,object_x_m,object_y_m,\
          object_yaw_rad,pushed_m,tcp_x_m,tcp_y_m,tcp_z_m,nearest_mode_error_m,entropy_nat,ess",
     );
-    for m in 0..modes {
+    for m in 0..columns.modes {
         let _ = write!(out, ",mode{m}_heft,mode{m}_x_m,mode{m}_y_m,mode{m}_yaw_rad");
+    }
+    for k in 0..columns.controllers {
+        let _ = write!(out, ",q{k}");
     }
     out.push('\n');
     out
 }
 
-/// The rows of `episodes` under `method`; `modes` fixes the number of mode columns (missing
-/// modes are left empty).
-pub fn rows(task: &Task, method: &str, modes: usize, episodes: &[Episode]) -> String {
+/// The rows of `episodes` under `method`; `columns` fixes the number of mode and Q-value
+/// columns (missing modes and values are left empty).
+pub fn rows(task: &Task, method: &str, columns: Columns, episodes: &[Episode]) -> String {
     let names: Vec<&str> = task
         .controllers
         .targets
@@ -81,7 +94,7 @@ pub fn rows(task: &Task, method: &str, modes: usize, episodes: &[Episode]) -> St
                 start,
                 trace,
             };
-            row.write(&mut out, modes);
+            row.write(&mut out, columns);
         }
     }
     out
@@ -98,7 +111,7 @@ struct Row<'a> {
 }
 
 impl Row<'_> {
-    fn write(&self, out: &mut String, modes: usize) {
+    fn write(&self, out: &mut String, columns: Columns) {
         let t = self.trace;
         let n = self.names.len().max(1);
         let (controller, mode, target) = match self.action {
@@ -134,7 +147,7 @@ impl Row<'_> {
             t.entropy_upper_bound_nat,
             t.effective_sample_size,
         );
-        for m in 0..modes {
+        for m in 0..columns.modes {
             match t.modes.get(m) {
                 Some(c) => {
                     let _ = write!(
@@ -144,6 +157,14 @@ impl Row<'_> {
                     );
                 }
                 None => out.push_str(",,,,"),
+            }
+        }
+        for k in 0..columns.controllers {
+            match t.q_values.get(k) {
+                Some(q) => {
+                    let _ = write!(out, ",{q:.4}");
+                }
+                None => out.push(','),
             }
         }
         out.push('\n');
@@ -172,7 +193,7 @@ mod tests {
         }
     }
 
-    fn trace(object_x: f64) -> DecisionTrace {
+    fn trace(object_x: f64, q_values: Vec<f32>) -> DecisionTrace {
         DecisionTrace {
             time_s: 0.5,
             object_true: planar(object_x, 0.0),
@@ -183,6 +204,7 @@ mod tests {
             }],
             entropy_upper_bound_nat: -3.0,
             effective_sample_size: 250.0,
+            q_values,
         }
     }
 
@@ -201,19 +223,36 @@ mod tests {
             steps: 100,
             starved_steps: 0,
             fallback_cycles: 0,
-            trace: vec![trace(0.6), trace(0.7)],
+            trace: vec![
+                trace(0.6, vec![-40.0, -41.5, -42.25]),
+                trace(0.7, Vec::new()),
+            ],
         };
-        let text = header(2) + &rows(&task, "proposed", 2, &[episode]);
+        let columns = Columns {
+            modes: 2,
+            controllers: 3,
+        };
+        let text = header(columns) + &rows(&task, "proposed", columns, &[episode]);
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 3);
-        let columns = lines[0].split(',').count();
-        assert!(lines.iter().all(|l| l.split(',').count() == columns));
+        let width = lines[0].split(',').count();
+        assert!(lines.iter().all(|l| l.split(',').count() == width));
+        assert!(
+            lines[0].ends_with(",mode1_yaw_rad,q0,q1,q2"),
+            "{}",
+            lines[0]
+        );
         // Controller 11 is mode 1's second target, "insert".
         assert!(lines[1].starts_with("proposed,3,object_lost,0,0.500,11,1,\"insert\",0.60000"));
+        assert!(
+            lines[1].ends_with(",,,,,-40.0000,-41.5000,-42.2500"),
+            "{}",
+            lines[1]
+        );
         let last: Vec<&str> = lines[2].split(',').collect();
         assert_eq!(last[5], "", "no choice follows the last observation");
         assert_eq!(last[11], "0.10000", "pushed 10 cm from the start");
         assert_eq!(last[15], "0.10000", "the one mode is 10 cm from the truth");
-        assert_eq!(&last[last.len() - 4..], &["", "", "", ""]);
+        assert_eq!(&last[last.len() - 7..], &["", "", "", "", "", "", ""]);
     }
 }

@@ -182,3 +182,39 @@ fn the_marginal_entropy_bound_of_one_gaussian_is_its_entropy() {
     let two = marginal_entropy_bound(&belief, &dims);
     assert!((two - expected - std::f64::consts::LN_2).abs() < 1e-12);
 }
+
+/// The script above, reporting made-up Q-values that name the decision they belong to.
+struct ScriptWithValues(Script, Vec<f32>);
+
+impl Chooser for ScriptWithValues {
+    fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
+        let action = self.0.choose(decision)?;
+        self.1 = vec![self.0.1 as f32; decision.n_controllers];
+        Ok(action)
+    }
+
+    fn last_q_values(&self) -> Option<&[f32]> {
+        Some(&self.1)
+    }
+}
+
+#[test]
+fn the_trace_keeps_each_decisions_q_values() {
+    let peg = task("peg-in-hole.toml");
+    let mut runner = EpisodeRunner::new(&peg, settings(Observability::Full, 1)).unwrap();
+    let mut chooser = ScriptWithValues(Script(vec![0, 0, 0, 1], 0), Vec::new());
+    let episode = runner.run(0, &mut chooser).unwrap();
+    let (last, decided) = episode.trace.split_last().unwrap();
+    assert_eq!(decided.len(), episode.actions.len());
+    for (k, trace) in decided.iter().enumerate() {
+        assert_eq!(trace.q_values, vec![(k + 1) as f32; 10], "decision {k}");
+    }
+    assert!(
+        last.q_values.is_empty(),
+        "no choice after the last observation"
+    );
+    // Random switching has no values to give.
+    let mut random = RandomChooser::new(ChaCha8Rng::seed_from_u64(5));
+    let episode = runner.run(0, &mut random).unwrap();
+    assert!(episode.trace.iter().all(|t| t.q_values.is_empty()));
+}

@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use policy_host::cli::eval::EvalCli;
 use policy_host::eval::{TableContext, evaluate, markdown};
-use policy_host::trace_csv::TraceFile;
+use policy_host::trace_csv::{Columns, TraceFile};
 
 fn main() -> ExitCode {
     policy_host::cli::main_of("proprio-eval", EvalCli::parse, run)
@@ -14,10 +14,14 @@ fn run(cli: EvalCli) -> Result<(), String> {
     let mut task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
     task.encoder.sigma_deg *= cli.encoder_sigma_scale;
     let modes = estimator::EstimatorConfig::default().components;
+    let columns = Columns {
+        modes,
+        controllers: modes * task.controllers.targets.len(),
+    };
     let trace = cli
         .trace
         .as_deref()
-        .map(|path| TraceFile::create(path, modes))
+        .map(|path| TraceFile::create(path, columns))
         .transpose()?;
     let context = TableContext {
         task_file: &cli.task,

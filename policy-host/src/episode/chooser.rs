@@ -18,8 +18,14 @@ pub struct Decision<'a> {
 
 /// A high-level controller.
 pub trait Chooser {
-    /// The controller index for `decision`, and its Q-values if the chooser has them.
+    /// The controller index for `decision`.
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError>;
+
+    /// The Q-values behind the last choice, for choosers that have them (written to
+    /// `proprio-eval --trace`).
+    fn last_q_values(&self) -> Option<&[f32]> {
+        None
+    }
 }
 
 /// Uniformly random switching. With a hold of H > 1, each random controller is kept for a
@@ -162,17 +168,16 @@ impl PolicyChooser {
     pub fn reseed(&mut self, rng: ChaCha8Rng) {
         self.rng = rng;
     }
-
-    /// The Q-values of the last choice.
-    pub fn last_q_values(&self) -> &[f32] {
-        &self.q
-    }
 }
 
 impl Chooser for PolicyChooser {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
         self.policy.q_values(decision.features, &mut self.q)?;
         Ok(explore(&self.q, self.epsilon, &mut self.rng))
+    }
+
+    fn last_q_values(&self) -> Option<&[f32]> {
+        Some(&self.q)
     }
 }
 

@@ -339,6 +339,9 @@ impl Run {
             features,
             n_controllers,
         })?;
+        if let (Some(q), Some(trace)) = (chooser.last_q_values(), self.trace.last_mut()) {
+            trace.q_values = q.to_vec();
+        }
         self.actions.push(action as u32);
         let stamp_ns = self.seq * Self::dt_ns(runner);
         let choice = ControllerChoice::new(

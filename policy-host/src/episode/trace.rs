@@ -55,6 +55,9 @@ pub struct DecisionTrace {
     pub entropy_upper_bound_nat: f64,
     /// Its effective sample size before resampling.
     pub effective_sample_size: f64,
+    /// The chooser's Q-values at this decision, one per controller; empty for a chooser
+    /// without them (random switching) and after the last decision.
+    pub q_values: Vec<f32>,
 }
 
 impl DecisionTrace {
@@ -80,6 +83,7 @@ impl DecisionTrace {
                 .collect(),
             entropy_upper_bound_nat: controller_belief.entropy_upper_bound_nat,
             effective_sample_size: controller_belief.effective_sample_size,
+            q_values: Vec::new(),
         }
     }
 
@@ -125,6 +129,7 @@ mod tests {
             modes: vec![mode(0.6, -0.04), mode(0.63, 0.0)],
             entropy_upper_bound_nat: 0.0,
             effective_sample_size: 1.0,
+            q_values: Vec::new(),
         };
         assert!((trace.nearest_mode_error_m().unwrap() - 0.05).abs() < 1e-12);
         let empty = DecisionTrace {
