@@ -5,9 +5,10 @@
 //! Columns: `method, seed, outcome, decision, time_s, controller, mode, target, object_x_m,
 //! object_y_m, object_yaw_rad, pushed_m, tcp_x_m, tcp_y_m, tcp_z_m, nearest_mode_error_m,
 //! entropy_nat, ess`, then `heft, x_m, y_m, yaw_rad` for each mode (`mode0_heft, ...`), then
-//! the chooser's Q-value of each controller (`q0, q1, ...`; empty for random switching). The row
-//! of the last observation has an empty controller and no Q-values: no choice followed it. `pushed_m` is the
-//! object's distance in the table plane from where it started.
+//! the chooser's Q-value of each controller (`q0, q1, ...`; empty for random switching, and
+//! beyond its own controllers for DQN+MLE, which has one mode). The row of the last observation
+//! has an empty controller and no Q-values: no choice followed it. `pushed_m` is the object's
+//! distance in the table plane from where it started.
 
 use std::fmt::Write;
 use std::io::Write as _;
