@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # Boots a minimal Debian in a systemd-nspawn container, with systemd as PID 1, installs proprio
-# into it with install.sh, starts proprio-sim.target, and checks what an operator would:
+# into it with install.sh, starts proprio-sim.target (or proprio-hardware.target against the
+# fake KUKA controller on the container's loopback), and checks what an operator would:
 # every service comes up and stays up without restarts, stops cleanly on `systemctl stop`, and
 # leaves no iceoryx2 shared memory behind. Needs root, systemd-nspawn (Debian: systemd-container)
 # and, the first time, debootstrap and the Debian mirror.
 #
-#   deploy/nspawn-smoke.sh [--rootfs DIR] [--seconds N] [--bin-dir DIR]
+#   deploy/nspawn-smoke.sh [--rootfs DIR] [--seconds N] [--bin-dir DIR] [--target sim|hardware]
 #
 # --rootfs DIR   the container's root; made by debootstrap if missing [/var/tmp/proprio-nspawn]
 # --seconds N    how long the stack runs before it is stopped [45]
 # --bin-dir DIR  the built binaries, passed to install.sh [target/release]
+# --target T     sim: proprio-sim.target; hardware: proprio-hardware.target, the FRI bridge
+#                talking to proprio-fake-kuka (a transient unit) over UDP on loopback [sim]
 #
 # Prints the container's report and exits 0 only if every check passed.
 set -euo pipefail
@@ -18,16 +21,28 @@ cd "$(dirname "$0")/.."
 rootfs=/var/tmp/proprio-nspawn
 seconds=45
 bin_dir=target/release
+target=sim
 while [ $# -gt 0 ]; do
     case "$1" in
         --rootfs) rootfs="$2"; shift 2 ;;
         --seconds) seconds="$2"; shift 2 ;;
         --bin-dir) bin_dir="$2"; shift 2 ;;
-        -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+        --target) target="$2"; shift 2 ;;
+        -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
         *) echo "nspawn-smoke.sh: unknown option $1" >&2; exit 2 ;;
     esac
 done
 case "$seconds" in ''|*[!0-9]*) echo "nspawn-smoke.sh: --seconds takes a whole number" >&2; exit 2 ;; esac
+case "$target" in
+    sim) hardware_unit=proprio-sim; robot_unit=""; start_robot=""; stop_robot="" ;;
+    hardware)
+        hardware_unit=proprio-fri-bridge
+        robot_unit=fake-kuka
+        # The robot controller: the fake KUKA sends to the bridge's port once the bridge is up.
+        start_robot="sleep 2; systemd-run --unit=fake-kuka /opt/proprio/bin/proprio-fake-kuka --task /opt/proprio/share/assets/tasks/peg-in-hole.toml --active forever"
+        stop_robot="systemctl stop fake-kuka" ;;
+    *) echo "nspawn-smoke.sh: --target is sim or hardware" >&2; exit 2 ;;
+esac
 [ "$(id -u)" = 0 ] || { echo "nspawn-smoke.sh: run as root" >&2; exit 1; }
 command -v systemd-nspawn >/dev/null || { echo "nspawn-smoke.sh: systemd-nspawn is missing (apt install systemd-container)" >&2; exit 1; }
 
@@ -49,16 +64,19 @@ echo proprio-smoke >"$rootfs/etc/hostname"
 cat >"$rootfs/root/proprio-smoke.sh" <<EOF
 #!/bin/bash
 exec >/root/proprio-smoke.report 2>&1
-services="proprio-sim proprio-rt-loop proprio-estimator proprio-policy-host"
+services="$hardware_unit proprio-rt-loop proprio-estimator proprio-policy-host"
 check() { if [ "\$2" = "\$3" ]; then echo "ok   \$1: \$2"; else echo "FAIL \$1: \$2, expected \$3"; fi; }
 echo "PID 1 is \$(cat /proc/1/comm)"
-systemctl start proprio-sim.target
+systemctl start proprio-$target.target
+$start_robot
 sleep $seconds
 for s in \$services; do
     check "\$s running after ${seconds} s" "\$(systemctl show -P SubState \$s)" running
     check "\$s restarts" "\$(systemctl show -P NRestarts \$s)" 0
 done
-systemctl stop proprio-sim.target
+[ -n "$robot_unit" ] && check "$robot_unit running after ${seconds} s" \
+    "\$(systemctl show -P SubState $robot_unit)" running
+systemctl stop proprio-$target.target
 # The target stops before its services: wait for them.
 for _ in \$(seq 60); do
     busy=0
@@ -72,6 +90,7 @@ for s in \$services; do
     check "\$s after stop" "\$(systemctl show -P ActiveState \$s)" inactive
     check "\$s result" "\$(systemctl show -P Result \$s)" success
 done
+$stop_robot
 # iceoryx2's one global management segment may stay; no service, port or node may.
 check "iceoryx2 segments left in /dev/shm" \
     "\$(ls /dev/shm | grep '^iox2_' | grep -vc 'global_mgmt\$' || true)" 0
@@ -82,8 +101,9 @@ check "iceoryx2 service files left in /tmp/iceoryx2" \
     "\$(find /tmp/iceoryx2/services -type f 2>/dev/null | wc -l)" 0
 echo "(empty node directories: \$(find /tmp/iceoryx2/nodes -mindepth 1 -type d -empty 2>/dev/null | wc -l))"
 echo "--- the services' own summaries"
-journalctl --no-pager -o cat -u proprio-sim -u proprio-rt-loop -u proprio-estimator -u proprio-policy-host \
-    | grep -E 'stopped|cycles|beliefs|choices|latency|p50' | tail -20
+journalctl --no-pager -o cat -u $hardware_unit -u proprio-rt-loop -u proprio-estimator \
+    -u proprio-policy-host ${robot_unit:+-u $robot_unit} \
+    | grep -E 'stopped|cycles|beliefs|choices|latency|p50|session|commanded' | tail -24
 systemctl poweroff
 EOF
 chmod +x "$rootfs/root/proprio-smoke.sh"
