@@ -4,7 +4,7 @@
 //! the object frame from the task file. Controller index a selects mode a / n and target a % n.
 //!
 //! With a `[controllers.transit]` in the task, each cycle's goal is a waypoint on a guarded
-//! approach to the target instead of the target itself (see [`Transit`]).
+//! approach to the target instead of the target itself (see [`waypoint`]).
 
 use model::task::{ControllersSpec, TransitSpec};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
@@ -14,7 +14,7 @@ use shm_types::{Belief, GmmComponent, MAX_CONTROLLERS, MAX_GMM_COMPONENTS};
 #[derive(Clone, Debug, PartialEq)]
 pub struct TargetGrid {
     targets: heapless::Vec<Isometry3<f64>, { MAX_CONTROLLERS / MAX_GMM_COMPONENTS }>,
-    transit: Option<Transit>,
+    transit: Option<TransitSpec>,
 }
 
 /// A selected controller's target: its object mode and its pose in that mode's frame.
@@ -33,51 +33,31 @@ impl GridTarget {
     }
 }
 
-/// A guarded approach (the task's `[controllers.transit]`): lift, cross at a safe height, then
-/// descend, so that moving between targets does not sweep the tool through the object.
+/// The waypoint, in the object frame, for a TCP at `tcp` heading to `target` on a guarded
+/// approach (the task's `[controllers.transit]`, rule in [`TransitSpec`]): lift, cross at a
+/// safe height, then descend, so that moving between targets does not sweep the tool through
+/// the object.
 ///
 /// Stateless: the waypoint is a function of the TCP's pose in the object frame alone, so a
 /// controller switch or a shift of the belief never leaves a stale phase behind.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Transit {
-    /// The crossing height above the object frame (m).
-    pub height_m: f64,
-    /// The funnel's radius at the crossing height (m).
-    pub capture_radius_m: f64,
-    /// The funnel's widening per metre below the crossing height.
-    pub funnel_slope: f64,
-    /// How far below the crossing height a lift may end (m).
-    pub lift_band_m: f64,
-}
-
-impl From<&TransitSpec> for Transit {
-    fn from(spec: &TransitSpec) -> Self {
-        Self {
-            height_m: spec.height_m,
-            capture_radius_m: spec.capture_radius_m,
-            funnel_slope: spec.funnel_slope,
-            lift_band_m: spec.lift_band_m,
-        }
+pub fn waypoint(
+    transit: &TransitSpec,
+    tcp: &Point3<f64>,
+    target: &Isometry3<f64>,
+) -> Isometry3<f64> {
+    let goal = target.translation.vector;
+    let horizontal_m = (tcp.x - goal.x).hypot(tcp.y - goal.y);
+    let below_m = (transit.height_m - tcp.z).max(0.0);
+    let funnel_m = transit.capture_radius_m + transit.funnel_slope * below_m;
+    if horizontal_m <= funnel_m {
+        return *target;
     }
-}
-
-impl Transit {
-    /// The waypoint, in the object frame, for a TCP at `tcp` heading to `target`.
-    pub fn waypoint(&self, tcp: &Point3<f64>, target: &Isometry3<f64>) -> Isometry3<f64> {
-        let goal = target.translation.vector;
-        let horizontal_m = (tcp.x - goal.x).hypot(tcp.y - goal.y);
-        let below_m = (self.height_m - tcp.z).max(0.0);
-        let funnel_m = self.capture_radius_m + self.funnel_slope * below_m;
-        if horizontal_m <= funnel_m {
-            return *target;
-        }
-        let (x, y, z) = if tcp.z < self.height_m - self.lift_band_m {
-            (tcp.x, tcp.y, self.height_m)
-        } else {
-            (goal.x, goal.y, self.height_m.max(goal.z))
-        };
-        Isometry3::from_parts(Translation3::new(x, y, z), target.rotation)
-    }
+    let (x, y, z) = if tcp.z < transit.height_m - transit.lift_band_m {
+        (tcp.x, tcp.y, transit.height_m)
+    } else {
+        (goal.x, goal.y, transit.height_m.max(goal.z))
+    };
+    Isometry3::from_parts(Translation3::new(x, y, z), target.rotation)
 }
 
 /// Why a controller index does not name a controller of the current belief.
@@ -101,8 +81,10 @@ impl TargetGrid {
         if targets.is_empty() {
             return Err("the task defines no [[controllers.target]]".to_string());
         }
-        let transit = spec.transit.as_ref().map(Transit::from);
-        Ok(Self { targets, transit })
+        Ok(Self {
+            targets,
+            transit: spec.transit,
+        })
     }
 
     /// Targets per object mode, n.
@@ -141,7 +123,7 @@ impl TargetGrid {
                 let tcp = target
                     .object
                     .inverse_transform_point(&Point3::from(pose_world_tcp.translation.vector));
-                target.object * transit.waypoint(&tcp, &target.in_object)
+                target.object * waypoint(transit, &tcp, &target.in_object)
             }
         }
     }
@@ -161,7 +143,7 @@ pub fn object_pose(component: &GmmComponent) -> Isometry3<f64> {
 mod tests {
     use super::*;
 
-    const TRANSIT: Transit = Transit {
+    const TRANSIT: TransitSpec = TransitSpec {
         height_m: 0.09,
         capture_radius_m: 0.004,
         funnel_slope: 0.1,
@@ -180,19 +162,19 @@ mod tests {
     #[test]
     fn low_and_far_from_the_target_lifts_straight_up() {
         let probe = at(-0.0775, 0.0, 0.03);
-        let waypoint = TRANSIT.waypoint(&Point3::new(0.0775, 0.0, 0.03), &probe);
-        assert_eq!(position(&waypoint), [0.0775, 0.0, 0.09]);
+        let point = waypoint(&TRANSIT, &Point3::new(0.0775, 0.0, 0.03), &probe);
+        assert_eq!(position(&point), [0.0775, 0.0, 0.09]);
     }
 
     #[test]
     fn high_and_far_crosses_at_the_transit_height() {
         let probe = at(-0.0775, 0.0, 0.03);
-        let waypoint = TRANSIT.waypoint(&Point3::new(0.0775, 0.0, 0.085), &probe);
-        assert_eq!(position(&waypoint), [-0.0775, 0.0, 0.09]);
+        let point = waypoint(&TRANSIT, &Point3::new(0.0775, 0.0, 0.085), &probe);
+        assert_eq!(position(&point), [-0.0775, 0.0, 0.09]);
         // A target above the crossing height is crossed to at its own height.
         let above = at(0.0, 0.0, 0.12);
-        let waypoint = TRANSIT.waypoint(&Point3::new(0.0775, 0.0, 0.1), &above);
-        assert_eq!(position(&waypoint), [0.0, 0.0, 0.12]);
+        let point = waypoint(&TRANSIT, &Point3::new(0.0775, 0.0, 0.1), &above);
+        assert_eq!(position(&point), [0.0, 0.0, 0.12]);
     }
 
     #[test]
@@ -200,16 +182,16 @@ mod tests {
         let insert = at(0.0, 0.0, 0.005);
         // 3 mm off at the crossing height: inside the 4 mm capture radius.
         assert_eq!(
-            TRANSIT.waypoint(&Point3::new(0.003, 0.0, 0.09), &insert),
+            waypoint(&TRANSIT, &Point3::new(0.003, 0.0, 0.09), &insert),
             insert
         );
         // 6 mm off 4 cm lower: the funnel is 4 + 0.1 * 40 = 8 mm wide there.
         assert_eq!(
-            TRANSIT.waypoint(&Point3::new(0.0, 0.006, 0.05), &insert),
+            waypoint(&TRANSIT, &Point3::new(0.0, 0.006, 0.05), &insert),
             insert
         );
         // 1 cm off at the same height: outside, so it lifts.
-        let lifted = TRANSIT.waypoint(&Point3::new(0.0, 0.01, 0.05), &insert);
+        let lifted = waypoint(&TRANSIT, &Point3::new(0.0, 0.01, 0.05), &insert);
         assert_eq!(position(&lifted), [0.0, 0.01, 0.09]);
     }
 
@@ -217,8 +199,8 @@ mod tests {
     fn the_waypoint_keeps_the_target_orientation() {
         let down = UnitQuaternion::from_euler_angles(0.0, std::f64::consts::PI, 0.0);
         let probe = Isometry3::from_parts(Translation3::new(0.0775, 0.0, 0.03), down);
-        let waypoint = TRANSIT.waypoint(&Point3::new(-0.0775, 0.0, 0.03), &probe);
-        assert_eq!(waypoint.rotation, down);
+        let point = waypoint(&TRANSIT, &Point3::new(-0.0775, 0.0, 0.03), &probe);
+        assert_eq!(point.rotation, down);
     }
 
     #[test]
