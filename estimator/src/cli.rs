@@ -17,6 +17,8 @@ pub struct Cli {
     pub particles: Option<usize>,
     /// Likelihood σ as a multiple of the task's encoder σ.
     pub sigma_multiplier: Option<f64>,
+    /// Threads stepping the particles.
+    pub threads: Option<usize>,
     /// Filter seed.
     pub seed: Option<u64>,
     /// Stop after this many beliefs.
@@ -37,6 +39,7 @@ options:
   --prefix NAME             service name prefix [proprio]
   --particles N             number of particles [300]
   --sigma-multiplier X      likelihood sigma as a multiple of the task's encoder sigma [1]
+  --threads N               threads stepping the particles, each on its own share [1]
   --seed N                  seed of the filter [1]
   --steps N                 stop after N beliefs [run until SIGINT/SIGTERM]
   --output-dir DIR          folder for the step-time histogram";
@@ -50,6 +53,7 @@ impl Cli {
             prefix: shm_types::DEFAULT_PREFIX.to_string(),
             particles: None,
             sigma_multiplier: None,
+            threads: None,
             seed: None,
             max_steps: None,
             output_dir: None,
@@ -74,6 +78,7 @@ impl Cli {
                 "--sigma-multiplier" => {
                     cli.sigma_multiplier = Some(value.parse().map_err(|_| number("a number"))?)
                 }
+                "--threads" => cli.threads = Some(value.parse().map_err(|_| number("a count"))?),
                 "--seed" => cli.seed = Some(value.parse().map_err(|_| number("a seed"))?),
                 "--steps" => cli.max_steps = Some(value.parse().map_err(|_| number("a count"))?),
                 "--output-dir" => cli.output_dir = Some(PathBuf::from(value)),
@@ -92,6 +97,9 @@ impl Cli {
         }
         if let Some(m) = self.sigma_multiplier {
             config.sigma_multiplier = m;
+        }
+        if let Some(n) = self.threads {
+            config.threads = n;
         }
         if let Some(seed) = self.seed {
             config.seed = seed;

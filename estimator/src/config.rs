@@ -54,6 +54,10 @@ pub struct EstimatorConfig {
     /// Records behind the newest that are still propagated one by one when the estimator falls
     /// behind; older ones are dropped and the particles' arms re-anchored at the measurement.
     pub max_catch_up: usize,
+    /// Threads that step the particles' worlds, each with worlds of its own (1: the
+    /// estimator's own thread only). Reproducible for a given count; other counts give other,
+    /// equally valid, samples (`motion.rs`).
+    pub threads: usize,
     /// CPU core to pin to, if any.
     pub cpu_core: Option<usize>,
     /// Folder for histograms.
@@ -81,6 +85,7 @@ impl Default for EstimatorConfig {
             reseed_fraction: 0.25,
             seed: 1,
             max_catch_up: 3,
+            threads: 1,
             cpu_core: None,
             output_dir: PathBuf::from("."),
         }
@@ -117,7 +122,12 @@ impl EstimatorConfig {
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
         let fraction = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(&'static str, bool, &'static str); 12] = [
+        let checks: [(&'static str, bool, &'static str); 13] = [
+            (
+                "threads",
+                (1..=64).contains(&self.threads),
+                "1..=64 threads",
+            ),
             (
                 "reseed_gmm_every_steps",
                 self.reseed_gmm_every_steps > 0,
@@ -184,6 +194,15 @@ impl EstimatorConfig {
                 file: file.to_path_buf(),
                 field,
                 expected,
+            });
+        }
+        if self.threads > 1 && self.cpu_core.is_some() {
+            // Threads inherit the pinned thread's affinity: every worker would share its core.
+            return Err(ConfigError::Invalid {
+                file: file.to_path_buf(),
+                field: "threads",
+                expected: "1 with `cpu_core` set (workers would all share the pinned core), \
+                           or `cpu_core` left out",
             });
         }
         if self

@@ -41,13 +41,16 @@ fn run(cli: &Cli) -> Result<(), String> {
     if let Some(core) = config.cpu_core {
         pin(core)?;
     }
+    warn_if_threads_share_cores(config.threads);
     let filter =
         estimator::ParticleFilter::new(&task, config.clone()).map_err(|e| e.to_string())?;
     let ports = EstimatorPorts::open(&cli.prefix).map_err(|e| e.to_string())?;
     eprintln!(
-        "proprio-estimator: task `{}`, {} particles, likelihood sigma {:.2} deg, prefix `{}`",
+        "proprio-estimator: task `{}`, {} particles on {} thread(s), likelihood sigma {:.2} deg, \
+         prefix `{}`",
         task.name,
         config.particles,
+        config.threads,
         task.encoder.sigma_deg * config.sigma_multiplier,
         cli.prefix
     );
@@ -61,6 +64,18 @@ fn run(cli: &Cli) -> Result<(), String> {
     process.run();
     eprintln!("proprio-estimator: {}", process.finish());
     Ok(())
+}
+
+/// More workers than the cores this process may run on (its affinity mask, for example the
+/// unit's `CPUAffinity=`) only take turns; say so, and run anyway.
+fn warn_if_threads_share_cores(threads: usize) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if threads > cores {
+        eprintln!(
+            "proprio-estimator: warning: threads = {threads}, but this process may run on \
+             {cores} core(s); the workers will share them (widen CPUAffinity= or lower threads)"
+        );
+    }
 }
 
 fn pin(core: usize) -> Result<(), String> {

@@ -14,10 +14,13 @@
 //!   task's 4 for the simulated truth); the object alone keeps the task's.
 //!   `benches/motion_accuracy.rs` measures what that costs in accuracy.
 //!
-//! Every particle draws its noise from its own stream (filter seed, step, slot), so the result
-//! does not depend on the order particles are stepped in.
+//! Every particle draws its noise from its own stream (filter seed, step, slot). With
+//! `threads` > 1 each worker steps a contiguous share of the particles in worlds of its own.
+//! The belief is then as reproducible, but not bit-identical to one thread's: a world keeps
+//! rapier's contact warm start from the particle it stepped before, and in contact that
+//! difference grows. Both are equally valid samples of the same filter.
 
-use model::{JointVector, RobotModel, Task};
+use model::{ChainPoses, JointVector, RobotModel, Task};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sim::{Parts, Setpoint, World, WorldState};
@@ -41,16 +44,37 @@ pub struct StepCounts {
 
 /// The worlds and tests of the motion model.
 pub struct MotionModel {
+    arm: World,
+    /// One set of particle worlds per worker thread.
+    workers: Vec<ParticleWorlds>,
+    rules: StepRules,
+    shared: (JointVector, JointVector),
+}
+
+/// The worlds a worker steps its particles in.
+struct ParticleWorlds {
     full: World,
     object: World,
-    arm: World,
+}
+
+/// What stepping one particle reads and never changes.
+struct StepRules {
     robot: RobotModel,
     touch: TouchTest,
-    shared: (JointVector, JointVector),
     margin_m: f64,
     rejoin_tolerance_rad: f64,
     rest: RestTest,
     dt_s: f64,
+}
+
+/// What one step is, the same for every particle.
+struct StepInput<'a> {
+    setpoint: &'a Setpoint,
+    stream_seed: u64,
+    poses_now: &'a ChainPoses,
+    poses_next: &'a ChainPoses,
+    margin_m: f64,
+    next: &'a (JointVector, JointVector),
 }
 
 /// When an object counts as at rest.
@@ -64,26 +88,34 @@ struct RestTest {
 }
 
 impl MotionModel {
-    /// The worlds of `task`, the arm starting at rest at `q`. Setup only.
+    /// The worlds of `task`, the arm starting at rest at `q`, with `config.threads` sets of
+    /// particle worlds. Setup only.
     pub fn new(task: &Task, robot: &RobotModel, config: &EstimatorConfig, q: &JointVector) -> Self {
         let mut model_task = task.clone();
         if let Some(iterations) = config.solver_iterations {
             model_task.physics.solver_iterations = iterations;
         }
         let world = |parts| World::with_parts(&model_task, robot.clone(), parts);
+        let workers = (0..config.threads.max(1))
+            .map(|_| ParticleWorlds {
+                full: world(Parts::Everything),
+                // The object alone is cheap at any substep count; the task's keeps a resting
+                // object as still as in the truth, so that it is recognised as at rest.
+                object: World::with_parts(task, robot.clone(), Parts::ObjectAndScene),
+            })
+            .collect();
         Self {
-            full: world(Parts::Everything),
-            // The object alone is cheap at any substep count; the task's keeps a resting object
-            // as still as in the truth, so that it is recognised as at rest.
-            object: World::with_parts(task, robot.clone(), Parts::ObjectAndScene),
             arm: world(Parts::ArmAndScene),
-            robot: robot.clone(),
-            touch: TouchTest::new(task, robot),
+            workers,
+            rules: StepRules {
+                robot: robot.clone(),
+                touch: TouchTest::new(task, robot),
+                margin_m: config.touch_margin_m,
+                rejoin_tolerance_rad: config.rejoin_tolerance_rad,
+                rest: RestTest::of(task, config),
+                dt_s: task.physics.dt_s,
+            },
             shared: (*q, JointVector::zeros()),
-            margin_m: config.touch_margin_m,
-            rejoin_tolerance_rad: config.rejoin_tolerance_rad,
-            rest: RestTest::of(task, config),
-            dt_s: task.physics.dt_s,
         }
     }
 
@@ -99,10 +131,12 @@ impl MotionModel {
 
     /// The object's OU process, to draw initial wrenches.
     pub fn object_noise(&self) -> &sim::OuProcess {
-        self.full.object_noise()
+        self.workers[0].full.object_noise()
     }
 
     /// Steps every particle under `setpoint`; `stream_seed` seeds this step's noise streams.
+    /// With several workers, each steps a contiguous share of the particles on its own
+    /// thread.
     pub fn propagate(
         &mut self,
         particles: &mut [Particle],
@@ -111,44 +145,52 @@ impl MotionModel {
     ) -> StepCounts {
         let (q, qd) = self.shared;
         let next = self.step_shared_arm(setpoint, stream_seed);
-        let poses_now = self.robot.forward(&q);
-        let poses_next = self.robot.forward(&next.0);
-        // The arm is tested where it is and where it will be; between the two, a point of it
-        // strays from the segment by at most this much.
-        let margin = self.margin_m + self.sweep_bulge(&qd, &next.1);
-        let mut counts = StepCounts::default();
-        for (slot, particle) in particles.iter_mut().enumerate() {
-            let mut rng = ChaCha8Rng::seed_from_u64(mix(stream_seed, slot as u64));
-            let object_margin = margin + particle.state.object_linvel_m_s.norm() * self.dt_s;
-            let object = &particle.state.pose_world_object;
-            let free = particle.shared_arm
-                && !self.touch.may_touch(&poses_now, object, object_margin)
-                && !self.touch.may_touch(&poses_next, object, object_margin);
-            if free {
-                particle.state.q_rad = next.0;
-                particle.state.qd_rad_s = next.1;
-                if self.rest.holds(particle) {
-                    self.full
-                        .object_noise()
-                        .step(&mut particle.state.object_wrench, &mut rng);
-                    counts.frozen += 1;
-                } else {
-                    self.step_object(particle, setpoint, &mut rng);
-                    counts.object_only += 1;
-                }
-            } else {
-                self.full.set_state(&particle.state);
-                self.full.step(setpoint, &mut rng);
-                particle.state = self.full.state();
-                counts.full += 1;
-                if self.rejoins(particle, &next) {
-                    counts.rejoined += 1;
-                }
-            }
-            self.rest.update(particle);
-        }
+        let poses_now = self.rules.robot.forward(&q);
+        let poses_next = self.rules.robot.forward(&next.0);
+        let input = StepInput {
+            setpoint,
+            stream_seed,
+            poses_now: &poses_now,
+            poses_next: &poses_next,
+            // The arm is tested where it is and where it will be; between the two, a point of
+            // it strays from the segment by at most this much.
+            margin_m: self.rules.margin_m + self.rules.sweep_bulge(&qd, &next.1),
+            next: &next,
+        };
+        let counts = self.step_all(particles, &input);
         self.shared = next;
         counts
+    }
+
+    /// The particles in shares, one per worker; the first share on this thread.
+    fn step_all(&mut self, particles: &mut [Particle], input: &StepInput) -> StepCounts {
+        let rules = &self.rules;
+        if let [worlds] = self.workers.as_mut_slice() {
+            return rules.step_share(worlds, particles, 0, input);
+        }
+        let share = particles.len().div_ceil(self.workers.len()).max(1);
+        let mut shares = particles.chunks_mut(share).zip(self.workers.iter_mut());
+        let Some((first, first_worlds)) = shares.next() else {
+            return StepCounts::default();
+        };
+        std::thread::scope(|scope| {
+            let others: Vec<_> = shares
+                .enumerate()
+                .map(|(i, (chunk, worlds))| {
+                    let offset = (i + 1) * share;
+                    scope.spawn(move || rules.step_share(worlds, chunk, offset, input))
+                })
+                .collect();
+            let mut counts = rules.step_share(first_worlds, first, 0, input);
+            for handle in others {
+                // A panic in a worker is a bug in the motion model; pass it on unchanged.
+                let theirs = handle
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
+                counts.add(&theirs);
+            }
+            counts
+        })
     }
 
     /// One step of the arm with no object: the shared free-space arm's next state.
@@ -163,15 +205,63 @@ impl MotionModel {
         self.arm.step(setpoint, &mut rng);
         (self.arm.robot_q(), self.arm.robot_qd())
     }
+}
 
-    fn step_object(&mut self, particle: &mut Particle, setpoint: &Setpoint, rng: &mut ChaCha8Rng) {
-        self.object.set_state(&particle.state);
-        self.object.step(setpoint, rng);
-        let moved: WorldState = self.object.state();
-        particle.state.pose_world_object = moved.pose_world_object;
-        particle.state.object_linvel_m_s = moved.object_linvel_m_s;
-        particle.state.object_angvel_rad_s = moved.object_angvel_rad_s;
-        particle.state.object_wrench = moved.object_wrench;
+impl StepCounts {
+    fn add(&mut self, other: &StepCounts) {
+        self.full += other.full;
+        self.object_only += other.object_only;
+        self.frozen += other.frozen;
+        self.rejoined += other.rejoined;
+    }
+}
+
+impl StepRules {
+    /// Steps `particles`, whose first is slot `offset` of the set, in `worlds`.
+    fn step_share(
+        &self,
+        worlds: &mut ParticleWorlds,
+        particles: &mut [Particle],
+        offset: usize,
+        input: &StepInput,
+    ) -> StepCounts {
+        let mut counts = StepCounts::default();
+        for (i, particle) in particles.iter_mut().enumerate() {
+            let slot = (offset + i) as u64;
+            let mut rng = ChaCha8Rng::seed_from_u64(mix(input.stream_seed, slot));
+            let object_margin =
+                input.margin_m + particle.state.object_linvel_m_s.norm() * self.dt_s;
+            let object = &particle.state.pose_world_object;
+            let free = particle.shared_arm
+                && !self.touch.may_touch(input.poses_now, object, object_margin)
+                && !self
+                    .touch
+                    .may_touch(input.poses_next, object, object_margin);
+            if free {
+                particle.state.q_rad = input.next.0;
+                particle.state.qd_rad_s = input.next.1;
+                if self.rest.holds(particle) {
+                    worlds
+                        .full
+                        .object_noise()
+                        .step(&mut particle.state.object_wrench, &mut rng);
+                    counts.frozen += 1;
+                } else {
+                    step_object(&mut worlds.object, particle, input.setpoint, &mut rng);
+                    counts.object_only += 1;
+                }
+            } else {
+                worlds.full.set_state(&particle.state);
+                worlds.full.step(input.setpoint, &mut rng);
+                particle.state = worlds.full.state();
+                counts.full += 1;
+                if self.rejoins(particle, input.next) {
+                    counts.rejoined += 1;
+                }
+            }
+            self.rest.update(particle);
+        }
+        counts
     }
 
     /// An arm of its own rejoins the shared arm once it is back on it, away from the object.
@@ -205,6 +295,22 @@ impl MotionModel {
         let change: f64 = (qd_next - qd).iter().map(|v| v.abs()).sum();
         REACH_M / 8.0 * (change * t + speed * speed * t * t)
     }
+}
+
+/// Steps `particle`'s object alone in `world`.
+fn step_object(
+    world: &mut World,
+    particle: &mut Particle,
+    setpoint: &Setpoint,
+    rng: &mut ChaCha8Rng,
+) {
+    world.set_state(&particle.state);
+    world.step(setpoint, rng);
+    let moved: WorldState = world.state();
+    particle.state.pose_world_object = moved.pose_world_object;
+    particle.state.object_linvel_m_s = moved.object_linvel_m_s;
+    particle.state.object_angvel_rad_s = moved.object_angvel_rad_s;
+    particle.state.object_wrench = moved.object_wrench;
 }
 
 impl RestTest {

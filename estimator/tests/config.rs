@@ -38,6 +38,16 @@ fn errors_name_the_file_and_the_field() {
             "[estimator]\ncomponents = 9\n",
             "estimator.components",
         ),
+        (
+            "none.toml",
+            "[estimator]\nthreads = 0\n",
+            "estimator.threads",
+        ),
+        (
+            "pinned.toml",
+            "[estimator]\nthreads = 2\ncpu_core = 0\n",
+            "estimator.threads",
+        ),
     ] {
         let path = dir.join(name);
         std::fs::write(&path, text).unwrap();

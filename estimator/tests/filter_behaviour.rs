@@ -68,10 +68,11 @@ fn a_belief_nothing_disambiguates_stays_bimodal() {
     }
 }
 
-fn belief_trace(seed: u64) -> Vec<Vec<u64>> {
+fn belief_trace(seed: u64, threads: usize) -> Vec<Vec<u64>> {
     let mut run = TouchRun::new(21);
     let config = EstimatorConfig {
         seed,
+        threads,
         ..EstimatorConfig::default()
     };
     let mut filter = ParticleFilter::new(&run.task, config).unwrap();
@@ -89,9 +90,18 @@ fn belief_trace(seed: u64) -> Vec<Vec<u64>> {
 
 #[test]
 fn the_same_seed_gives_the_same_belief_bit_for_bit() {
-    let (first, second) = (belief_trace(9), belief_trace(9));
+    let (first, second) = (belief_trace(9, 1), belief_trace(9, 1));
     assert_eq!(first, second);
-    assert_ne!(first.last(), belief_trace(10).last(), "the seed matters");
+    assert_ne!(first.last(), belief_trace(10, 1).last(), "the seed matters");
+}
+
+/// With worker threads the filter is as reproducible. (Not bit-identical to one thread: a
+/// world keeps rapier's contact warm start from the particle it stepped before, and the
+/// shares give the workers other predecessors. `touch_localisation.rs` checks that the
+/// threaded filter still localises.)
+#[test]
+fn worker_threads_keep_the_same_seed_bit_for_bit() {
+    assert_eq!(belief_trace(9, 2), belief_trace(9, 2));
 }
 
 #[test]

@@ -7,8 +7,21 @@ use estimator::{EstimatorConfig, ParticleFilter};
 
 #[test]
 fn touching_the_cube_from_two_sides_localises_it() {
+    touch_and_check(1);
+}
+
+#[test]
+fn the_filter_localises_with_worker_threads_too() {
+    touch_and_check(2);
+}
+
+fn touch_and_check(threads: usize) {
     let mut run = TouchRun::new(21);
-    let mut filter = ParticleFilter::new(&run.task, EstimatorConfig::default()).unwrap();
+    let config = EstimatorConfig {
+        threads,
+        ..EstimatorConfig::default()
+    };
+    let mut filter = ParticleFilter::new(&run.task, config).unwrap();
     let setpoints = run.setpoints.clone();
     let mut entropies = Vec::new();
     let mut belief = None;
