@@ -19,9 +19,10 @@ use crate::train::metadata;
 /// The first evaluation seed.
 pub const EVAL_SEED_BASE: u64 = 10_000_000;
 
-/// The evaluation seeds: `count` of them from [`EVAL_SEED_BASE`].
-pub fn eval_seeds(count: usize) -> Vec<u64> {
-    (0..count as u64).map(|i| EVAL_SEED_BASE + i).collect()
+/// The evaluation seeds: `count` of them from [`EVAL_SEED_BASE`] + `first`.
+pub fn eval_seeds(first: usize, count: usize) -> Vec<u64> {
+    let start = EVAL_SEED_BASE + first as u64;
+    (0..count as u64).map(|i| start + i).collect()
 }
 
 /// One method of the comparison.
@@ -90,6 +91,9 @@ impl MethodResult {
 pub struct EvalPlan {
     /// Episodes per method.
     pub episodes: usize,
+    /// Evaluation seeds skipped before the first episode (0: from [`EVAL_SEED_BASE`]), so that
+    /// one evaluation can be split across runs or machines.
+    pub first_episode: usize,
     /// The estimator's particles (the paper: 300).
     pub particles: usize,
     /// Worker threads.
@@ -139,7 +143,7 @@ pub fn evaluate(
     let runner = EpisodeRunner::new(task, settings.clone())?;
     let dt_s = task.physics.dt_s;
     let expected = metadata(task, &runner, method.observability());
-    let seeds = eval_seeds(plan.episodes);
+    let seeds = eval_seeds(plan.first_episode, plan.episodes);
     let started = Instant::now();
     let (spec, policy) = match method {
         Method::Proposed { policy } | Method::DqnMle { policy } => (
@@ -225,8 +229,8 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         context.task.name,
         context.condition,
         plan.episodes,
-        EVAL_SEED_BASE,
-        EVAL_SEED_BASE + plan.episodes.saturating_sub(1) as u64,
+        EVAL_SEED_BASE + plan.first_episode as u64,
+        EVAL_SEED_BASE + (plan.first_episode + plan.episodes).saturating_sub(1) as u64,
         plan.particles,
         plan.filter_substeps_for(context.task),
         context.task.physics.solver_iterations,

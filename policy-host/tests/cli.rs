@@ -139,3 +139,40 @@ fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
     let e = train(&["--exploration-hold", "eight"]).err().unwrap();
     assert!(e.contains("--exploration-hold"), "{e}");
 }
+
+#[test]
+fn an_evaluation_split_at_first_episode_covers_the_whole_ones_seeds() {
+    use policy_host::eval::{EvalPlan, TableContext, eval_seeds, markdown};
+    let whole = eval_seeds(0, 100);
+    let mut split = eval_seeds(0, 30);
+    split.extend(eval_seeds(30, 70));
+    assert_eq!(split, whole);
+    let cli = EvalCli::parse(&args(&["--task", "t"])).unwrap();
+    assert_eq!(cli.plan.first_episode, 0);
+    let later = EvalCli::parse(&args(&[
+        "--task",
+        "t",
+        "--first-episode",
+        "30",
+        "--episodes",
+        "70",
+    ]))
+    .unwrap();
+    let plan: EvalPlan = later.plan;
+    assert_eq!(plan.first_episode, 30);
+    let task_file =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks/peg-in-hole.toml");
+    let task = model::Task::load(&task_file).unwrap();
+    let context = TableContext {
+        task_file: &task_file,
+        task: &task,
+        plan: &plan,
+        condition: String::new(),
+    };
+    let table = markdown(&context, &[]);
+    assert!(table.contains("on seeds 10000030..=10000099"), "{table}");
+    let e = EvalCli::parse(&args(&["--task", "t", "--first-episode", "-1"]))
+        .err()
+        .unwrap();
+    assert!(e.contains("--first-episode"), "{e}");
+}

@@ -17,6 +17,8 @@ options:
   --mle-policy FILE          the DQN+MLE baseline (ONNX, trained with full observability)
   --no-random BOOL           leave out random switching [false]
   --episodes N               episodes per method [100]
+  --first-episode K          start at the K-th evaluation seed, to split one evaluation
+                             across runs [0: seed 10000000]
   --particles N              the estimator's particles [300]
   --filter-substeps N        solver substeps of the estimator's worlds with the arm; the
                              simulated truth uses the task's [the estimator's default, 1]
@@ -60,6 +62,7 @@ impl EvalCli {
                 "--mle-policy",
                 "--no-random",
                 "--episodes",
+                "--first-episode",
                 "--particles",
                 "--encoder-sigma-scale",
                 "--threads",
@@ -87,6 +90,7 @@ impl EvalCli {
         }
         let plan = EvalPlan {
             episodes: flags.get("--episodes", 100)?,
+            first_episode: flags.get("--first-episode", 0)?,
             particles: flags.get("--particles", 300)?,
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,
