@@ -15,7 +15,7 @@
 //!   `benches/motion_accuracy.rs` measures what that costs in accuracy.
 //!
 //! Every particle draws its noise from its own stream (filter seed, step, slot). With
-//! `threads` > 1 each worker steps a contiguous share of the particles in worlds of its own.
+//! `threads` > 1 the particles are dealt out to workers in turn, each with worlds of its own.
 //! The belief is then as reproducible, but not bit-identical to one thread's: a world keeps
 //! rapier's contact warm start from the particle it stepped before, and in contact that
 //! difference grows. Both are equally valid samples of the same filter.
@@ -135,8 +135,7 @@ impl MotionModel {
     }
 
     /// Steps every particle under `setpoint`; `stream_seed` seeds this step's noise streams.
-    /// With several workers, each steps a contiguous share of the particles on its own
-    /// thread.
+    /// With several workers, each steps its share of the particles on its own thread.
     pub fn propagate(
         &mut self,
         particles: &mut [Particle],
@@ -162,26 +161,32 @@ impl MotionModel {
         counts
     }
 
-    /// The particles in shares, one per worker; the first share on this thread.
+    /// The particles dealt out to the workers in turn (copies made by resampling sit next to
+    /// each other, and so do particles in contact), the first worker's on this thread.
     fn step_all(&mut self, particles: &mut [Particle], input: &StepInput) -> StepCounts {
         let rules = &self.rules;
-        if let [worlds] = self.workers.as_mut_slice() {
-            return rules.step_share(worlds, particles, 0, input);
+        let workers = self.workers.len();
+        if workers == 1 {
+            let slots = particles.iter_mut().enumerate();
+            return rules.step_share(&mut self.workers[0], slots, input);
         }
-        let share = particles.len().div_ceil(self.workers.len()).max(1);
-        let mut shares = particles.chunks_mut(share).zip(self.workers.iter_mut());
+        let mut shares: Vec<Vec<(usize, &mut Particle)>> = (0..workers)
+            .map(|_| Vec::with_capacity(particles.len().div_ceil(workers)))
+            .collect();
+        for (slot, particle) in particles.iter_mut().enumerate() {
+            shares[slot % workers].push((slot, particle));
+        }
+        let mut shares = shares.into_iter().zip(self.workers.iter_mut());
         let Some((first, first_worlds)) = shares.next() else {
             return StepCounts::default();
         };
         std::thread::scope(|scope| {
             let others: Vec<_> = shares
-                .enumerate()
-                .map(|(i, (chunk, worlds))| {
-                    let offset = (i + 1) * share;
-                    scope.spawn(move || rules.step_share(worlds, chunk, offset, input))
+                .map(|(share, worlds)| {
+                    scope.spawn(move || rules.step_share(worlds, share.into_iter(), input))
                 })
                 .collect();
-            let mut counts = rules.step_share(first_worlds, first, 0, input);
+            let mut counts = rules.step_share(first_worlds, first.into_iter(), input);
             for handle in others {
                 // A panic in a worker is a bug in the motion model; pass it on unchanged.
                 let theirs = handle
@@ -217,17 +222,16 @@ impl StepCounts {
 }
 
 impl StepRules {
-    /// Steps `particles`, whose first is slot `offset` of the set, in `worlds`.
-    fn step_share(
+    /// Steps each particle of `slots`, with its slot in the set, in `worlds`.
+    fn step_share<'p>(
         &self,
         worlds: &mut ParticleWorlds,
-        particles: &mut [Particle],
-        offset: usize,
+        slots: impl Iterator<Item = (usize, &'p mut Particle)>,
         input: &StepInput,
     ) -> StepCounts {
         let mut counts = StepCounts::default();
-        for (i, particle) in particles.iter_mut().enumerate() {
-            let slot = (offset + i) as u64;
+        for (slot, particle) in slots {
+            let slot = slot as u64;
             let mut rng = ChaCha8Rng::seed_from_u64(mix(input.stream_seed, slot));
             let object_margin =
                 input.margin_m + particle.state.object_linvel_m_s.norm() * self.dt_s;
