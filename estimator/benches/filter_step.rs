@@ -12,26 +12,11 @@ mod common;
 use std::io::Write;
 use std::time::Instant;
 
-use common::TouchRun;
+use common::{TouchRun, print_latency, step_histogram};
 use estimator::gmm::em::{EmFitter, EmSettings};
 use estimator::gmm::quaternion::tangent;
 use estimator::gmm::{Linear, Sample};
 use estimator::{EstimatorConfig, ParticleFilter};
-use hdrhistogram::Histogram;
-
-fn histogram() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, 60_000_000_000, 3).unwrap()
-}
-
-fn line(name: &str, h: &Histogram<u64>) {
-    println!(
-        "{name:<44} p50 {:>8.1} µs  p99 {:>8.1} µs  max {:>8.1} µs  (n = {})",
-        h.value_at_quantile(0.5) as f64 / 1e3,
-        h.value_at_quantile(0.99) as f64 / 1e3,
-        h.max() as f64 / 1e3,
-        h.len()
-    );
-}
 
 fn samples_of(filter: &ParticleFilter) -> Vec<Sample> {
     let dof = filter.robot().dof();
@@ -63,7 +48,7 @@ fn main() {
     };
     let mut run = TouchRun::new(21);
     let mut filter = ParticleFilter::new(&run.task, config).unwrap();
-    let (mut free, mut contact) = (histogram(), histogram());
+    let (mut free, mut contact) = (step_histogram(), step_histogram());
     let (mut free_ns, mut contact_ns, mut free_steps, mut contact_steps) =
         (0u128, 0u128, 0u64, 0u64);
     let mut counts = [0usize; 3];
@@ -97,8 +82,8 @@ fn main() {
         "filter step, {particles} particles, scripted touch sequence ({} steps)",
         run.setpoints.len()
     );
-    line("step, no particle near contact", &free);
-    line("step, some particles in the full world", &contact);
+    print_latency("step, no particle near contact", &free);
+    print_latency("step, some particles in the full world", &contact);
     let rate = |ns: u128, steps: u64| particles as f64 * steps as f64 / (ns as f64 * 1e-9);
     let (free_rate, contact_rate) = (rate(free_ns, free_steps), rate(contact_ns, contact_steps));
     let overall = rate(free_ns + contact_ns, free_steps + contact_steps);
@@ -117,9 +102,9 @@ fn main() {
     );
 
     let dof = filter.robot().dof();
-    let mut fits = histogram();
+    let mut fits = step_histogram();
     let mut fitter = EmFitter::default();
-    let mut refines = histogram();
+    let mut refines = step_histogram();
     let (mut iterations, mut refine_iterations) = (Vec::new(), Vec::new());
     for (set, next) in sets.iter().zip(&next_sets) {
         let start = Instant::now();
@@ -141,8 +126,8 @@ fn main() {
     println!(
         "EM iterations: cold median {cold}, max {cold_max}; warm median {warm}, max {warm_max}"
     );
-    line("GMM fit (k-medoids + EM, 2 components)", &fits);
-    line("GMM warm refine (EM from the previous step)", &refines);
+    print_latency("GMM fit (k-medoids + EM, 2 components)", &fits);
+    print_latency("GMM warm refine (EM from the previous step)", &refines);
     let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/gmm-sets.csv");
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     let mut out = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());

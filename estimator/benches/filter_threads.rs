@@ -10,7 +10,7 @@ mod common;
 
 use std::time::Instant;
 
-use common::TouchRun;
+use common::{TouchRun, print_latency, step_histogram};
 use estimator::{EstimatorConfig, ParticleFilter};
 use hdrhistogram::Histogram;
 
@@ -36,10 +36,9 @@ fn run(particles: usize, threads: usize) -> Timing {
     };
     let mut run = TouchRun::new(21);
     let mut filter = ParticleFilter::new(&run.task, config).unwrap();
-    let histogram = || Histogram::new_with_bounds(1, 60_000_000_000, 3).unwrap();
     let mut timing = Timing {
-        free: histogram(),
-        contact: histogram(),
+        free: step_histogram(),
+        contact: step_histogram(),
         contact_ns: 0,
     };
     for setpoint in run.setpoints.clone().iter() {
@@ -58,16 +57,6 @@ fn run(particles: usize, threads: usize) -> Timing {
     timing
 }
 
-fn line(name: &str, h: &Histogram<u64>) {
-    println!(
-        "  {name:<12} p50 {:>8.1} µs  p99 {:>8.1} µs  max {:>8.1} µs  (n = {})",
-        h.value_at_quantile(0.5) as f64 / 1e3,
-        h.value_at_quantile(0.99) as f64 / 1e3,
-        h.max() as f64 / 1e3,
-        h.len()
-    );
-}
-
 fn main() {
     let particles = env_or("PROPRIO_PARTICLES", 300);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -83,7 +72,7 @@ fn main() {
             per_step / 1e3,
             per_step / baseline
         );
-        line("no contact", &timing.free);
-        line("in contact", &timing.contact);
+        print_latency("  no contact", &timing.free);
+        print_latency("  in contact", &timing.contact);
     }
 }

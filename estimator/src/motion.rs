@@ -176,12 +176,14 @@ impl MotionModel {
         for (slot, particle) in particles.iter_mut().enumerate() {
             shares[slot % workers].push((slot, particle));
         }
-        let mut shares = shares.into_iter().zip(self.workers.iter_mut());
-        let Some((first, first_worlds)) = shares.next() else {
-            return StepCounts::default();
-        };
+        let first = std::mem::take(&mut shares[0]);
+        let (first_worlds, other_worlds) =
+            self.workers.split_first_mut().expect("workers > 1 here");
         std::thread::scope(|scope| {
             let others: Vec<_> = shares
+                .into_iter()
+                .skip(1)
+                .zip(other_worlds)
                 .map(|(share, worlds)| {
                     scope.spawn(move || rules.step_share(worlds, share.into_iter(), input))
                 })

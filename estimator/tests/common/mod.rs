@@ -127,3 +127,20 @@ impl TouchRun {
         self.world.step(setpoint, &mut self.rng);
     }
 }
+
+/// A histogram of step times in nanoseconds (1 ns to 60 s, 3 significant digits), for the
+/// benchmarks.
+pub fn step_histogram() -> hdrhistogram::Histogram<u64> {
+    hdrhistogram::Histogram::new_with_bounds(1, 60_000_000_000, 3).unwrap()
+}
+
+/// Prints `h` (nanoseconds) as p50, p99 and max in µs, with its count, under `name`.
+pub fn print_latency(name: &str, h: &hdrhistogram::Histogram<u64>) {
+    println!(
+        "{name:<44} p50 {:>8.1} µs  p99 {:>8.1} µs  max {:>8.1} µs  (n = {})",
+        h.value_at_quantile(0.5) as f64 / 1e3,
+        h.value_at_quantile(0.99) as f64 / 1e3,
+        h.max() as f64 / 1e3,
+        h.len()
+    );
+}
