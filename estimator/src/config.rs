@@ -39,8 +39,9 @@ pub struct EstimatorConfig {
     pub rest_steps: u32,
     /// Fraction of μ m g the noise wrench must stay under for an object at rest to stay put.
     pub rest_friction_fraction: f64,
-    /// Roughening after resampling: jitter of horizontal position and yaw, as a fraction of
-    /// their spread times N_P^(−1/3).
+    /// Roughening bandwidth: each copy made by resampling has its object's horizontal position
+    /// and yaw jittered, once its arm is free and its object at rest, by this times the
+    /// standard deviations of the mixture component it belongs to (0: no roughening).
     pub roughening: f64,
     /// The ESS (fraction of N_P) below which the step is flagged as starvation.
     pub starvation_ess_fraction: f64,
@@ -79,7 +80,7 @@ impl Default for EstimatorConfig {
             rest_angular_speed_rad_s: 1e-2,
             rest_steps: 10,
             rest_friction_fraction: 0.5,
-            roughening: 0.2,
+            roughening: 0.35,
             starvation_ess_fraction: 0.05,
             degenerate_chi2: 41.0,
             reseed_fraction: 0.25,
@@ -171,7 +172,7 @@ impl EstimatorConfig {
             (
                 "roughening",
                 self.roughening.is_finite() && self.roughening >= 0.0,
-                "a factor >= 0",
+                "a bandwidth >= 0",
             ),
             (
                 "starvation_ess_fraction",

@@ -10,8 +10,9 @@
 //! * likelihood degeneracy: even the best particle's χ² over the joints exceeds
 //!   `degenerate_chi2` (p ≈ 10⁻⁶ for 7 joints): no hypothesis explains the measurement.
 //!
-//! and countered three ways: resampling with roughening (horizontal position and yaw jitter of
-//! objects at rest), tempering (on degeneracy, the weights use χ²/T with T making the best χ²
+//! and countered three ways: resampling with roughening (each copy's object gets a horizontal
+//! position and yaw jitter, scaled by its mixture component's spread, once its arm is free and
+//! the object at rest), tempering (on degeneracy, the weights use χ²/T with T making the best χ²
 //! equal the threshold, so the weights still rank the particles instead of all underflowing),
 //! and re-seeding (on degeneracy, the `reseed_fraction` least likely particles are drawn anew
 //! from the prior). Each is reported in the belief's flags.
@@ -76,6 +77,10 @@ pub struct FilterCounters {
     pub rejected: u64,
     /// Resamplings.
     pub resamplings: u64,
+    /// Copies of a particle made by resampling.
+    pub resampled_copies: u64,
+    /// Copies whose object was roughened (once free and at rest).
+    pub roughened_copies: u64,
     /// Steps with an ESS collapse.
     pub starved_steps: u64,
     /// Steps with a degenerate likelihood.
@@ -191,6 +196,7 @@ impl ParticleFilter {
         if resampled {
             self.resample();
         }
+        self.roughen();
         self.pending = Some(setpoint_of(&self.robot, &record.command));
         self.last_seq = Some(record.header.seq);
         self.counters.steps += 1;
@@ -338,15 +344,7 @@ impl ParticleFilter {
         let dof = self.robot.dof();
         self.samples.clear();
         for p in &self.particles {
-            let mut linear = Linear::zeros();
-            linear.as_mut_slice()[..dof].copy_from_slice(&p.state.q_rad.as_slice()[..dof]);
-            linear.as_mut_slice()[dof..dof + 3]
-                .copy_from_slice(p.state.pose_world_object.translation.vector.as_slice());
-            self.samples.push(Sample {
-                linear,
-                orientation: p.state.pose_world_object.rotation,
-                weight: p.log_weight.exp(),
-            });
+            self.samples.push(sample_of(p, dof));
         }
         merge_duplicates(&mut self.samples);
         let gmm = self.fit_mixture(dof);
@@ -393,7 +391,7 @@ impl ParticleFilter {
         gmm
     }
 
-    /// Systematic resampling, then roughening of the duplicates whose objects are at rest.
+    /// Systematic resampling; the copies it makes await roughening.
     fn resample(&mut self) {
         resample::systematic(
             &self.particles,
@@ -403,32 +401,34 @@ impl ParticleFilter {
         );
         std::mem::swap(&mut self.particles, &mut self.resampled);
         self.counters.resamplings += 1;
-        self.roughen();
+        for (p, duplicate) in self.particles.iter_mut().zip(&self.duplicate) {
+            if *duplicate {
+                p.awaits_roughening = true;
+                self.counters.resampled_copies += 1;
+            }
+        }
     }
 
+    /// Jitters the horizontal position and yaw of every copy that awaits roughening and whose
+    /// arm is free and object at rest, by `roughening` times the standard deviations of the
+    /// mixture component the copy belongs to. A copy made in contact waits until the contact
+    /// is over: jittered at once its object would sit in the arm, and never jittered it stays
+    /// an exact copy, so that the set would lose a hypothesis at every resampling in contact.
     fn roughen(&mut self) {
-        if self.config.roughening <= 0.0 {
+        let ready = |p: &Particle| p.awaits_roughening && p.shared_arm && p.rest_steps > 0;
+        let Some(gmm) = &self.previous_gmm else {
+            return;
+        };
+        if self.config.roughening <= 0.0 || !self.particles.iter().any(ready) {
             return;
         }
-        let n = self.particles.len() as f64;
-        let spread = |f: &dyn Fn(&Particle) -> f64| {
-            let mean = self.particles.iter().map(f).sum::<f64>() / n;
-            (self
-                .particles
-                .iter()
-                .map(|p| (f(p) - mean).powi(2))
-                .sum::<f64>()
-                / n)
-                .sqrt()
-        };
-        let scale = self.config.roughening * n.powf(-1.0 / 3.0);
-        let sigma_x = scale * spread(&|p| p.state.pose_world_object.translation.x);
-        let sigma_y = scale * spread(&|p| p.state.pose_world_object.translation.y);
-        let sigma_yaw = scale * spread(&|p| p.state.pose_world_object.rotation.euler_angles().2);
-        for (p, duplicate) in self.particles.iter_mut().zip(&self.duplicate) {
-            if !*duplicate || !p.shared_arm || p.rest_steps == 0 {
-                continue;
-            }
+        let dof = self.robot.dof();
+        let h = self.config.roughening;
+        for p in self.particles.iter_mut().filter(|p| ready(p)) {
+            let component = owning_component(gmm, &sample_of(p, dof));
+            let sigma_x = h * component.var_linear[dof].sqrt();
+            let sigma_y = h * component.var_linear[dof + 1].sqrt();
+            let sigma_yaw = h * component.var_orientation[2].sqrt();
             let pose = &mut p.state.pose_world_object;
             pose.translation.x += sigma_x * self.rng.sample::<f64, _>(StandardNormal);
             pose.translation.y += sigma_y * self.rng.sample::<f64, _>(StandardNormal);
@@ -437,8 +437,32 @@ impl ParticleFilter {
                 sigma_yaw * self.rng.sample::<f64, _>(StandardNormal),
             );
             pose.rotation = yaw * pose.rotation;
+            p.awaits_roughening = false;
+            self.counters.roughened_copies += 1;
         }
     }
+}
+
+/// A particle as a sample of the mixture's space: [joints; object position], orientation.
+fn sample_of(p: &Particle, dof: usize) -> Sample {
+    let mut linear = Linear::zeros();
+    linear.as_mut_slice()[..dof].copy_from_slice(&p.state.q_rad.as_slice()[..dof]);
+    linear.as_mut_slice()[dof..dof + 3]
+        .copy_from_slice(p.state.pose_world_object.translation.vector.as_slice());
+    Sample {
+        linear,
+        orientation: p.state.pose_world_object.rotation,
+        weight: p.log_weight.exp(),
+    }
+}
+
+/// The component most responsible for `sample`.
+fn owning_component<'g>(gmm: &'g crate::gmm::Gmm, sample: &Sample) -> &'g crate::gmm::Component {
+    let score = |c: &crate::gmm::Component| c.heft.ln() + c.log_density(sample, gmm.n_linear);
+    gmm.components
+        .iter()
+        .max_by(|a, b| score(a).total_cmp(&score(b)))
+        .expect("a fitted mixture has components")
 }
 
 /// Merges samples that are the same configuration (copies left by resampling) into one of

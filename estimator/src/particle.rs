@@ -13,6 +13,9 @@ pub struct Particle {
     pub shared_arm: bool,
     /// Consecutive steps the object has moved slower than the rest speeds.
     pub rest_steps: u32,
+    /// A copy made by resampling whose object has not been roughened yet: it is once its arm
+    /// is free and its object at rest.
+    pub awaits_roughening: bool,
 }
 
 impl Particle {
@@ -23,6 +26,7 @@ impl Particle {
             log_weight: 0.0,
             shared_arm: true,
             rest_steps: 0,
+            awaits_roughening: false,
         }
     }
 }

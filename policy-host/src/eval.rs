@@ -104,27 +104,43 @@ pub struct EvalPlan {
     pub epsilon: f64,
     /// The simulated encoders' noise (deg), if not the task's encoder sigma.
     pub measurement_sigma_deg: Option<f64>,
-    /// The estimator's solver substeps in the worlds with the arm, if not its default.
-    pub filter_substeps: Option<u32>,
+    /// What the estimator changes of its defaults.
+    pub filter: FilterOverrides,
 }
 
 impl EvalPlan {
     /// The solver substeps the filter's worlds with the arm take on `task`.
     pub fn filter_substeps_for(&self, task: &Task) -> u32 {
-        estimator_config(self.particles, self.filter_substeps)
+        self.estimator_config()
             .solver_iterations
             .unwrap_or(task.physics.solver_iterations)
     }
+
+    /// The estimator's configuration of the evaluation.
+    pub fn estimator_config(&self) -> estimator::EstimatorConfig {
+        self.filter.config(self.particles)
+    }
 }
 
-/// The estimator's defaults with `particles` and, if given, `substeps` in the worlds with the
-/// arm.
-pub fn estimator_config(particles: usize, substeps: Option<u32>) -> estimator::EstimatorConfig {
-    let defaults = estimator::EstimatorConfig::default();
-    estimator::EstimatorConfig {
-        particles,
-        solver_iterations: substeps.or(defaults.solver_iterations),
-        ..defaults
+/// What an evaluation or a training run changes of the estimator's defaults.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FilterOverrides {
+    /// Solver substeps in the worlds with the arm.
+    pub substeps: Option<u32>,
+    /// Roughening bandwidth (`EstimatorConfig::roughening`).
+    pub roughening: Option<f64>,
+}
+
+impl FilterOverrides {
+    /// The estimator's defaults with `particles` and these overrides.
+    pub fn config(&self, particles: usize) -> estimator::EstimatorConfig {
+        let defaults = estimator::EstimatorConfig::default();
+        estimator::EstimatorConfig {
+            particles,
+            solver_iterations: self.substeps.or(defaults.solver_iterations),
+            roughening: self.roughening.unwrap_or(defaults.roughening),
+            ..defaults
+        }
     }
 }
 
@@ -136,7 +152,7 @@ pub fn evaluate(
 ) -> Result<(MethodResult, Vec<Episode>), EpisodeError> {
     let settings = RunnerSettings {
         observability: method.observability(),
-        estimator: estimator_config(plan.particles, plan.filter_substeps),
+        estimator: plan.estimator_config(),
         rt: rt_loop::config::RtConfig::default(),
         measurement_sigma_rad: plan.measurement_sigma_deg.map(f64::to_radians),
     };
@@ -221,7 +237,8 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
     let mut out = format!(
         "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles ({} solver substeps in \
-         the filter's worlds with the arm, {} in the simulated truth), {} worker threads.\n\
+         the filter's worlds with the arm, {} in the simulated truth; roughening {}), {} worker \
+         threads.\n\
          Policies choose ε-greedily with ε = {}; cost: mean time to goal of the successful \
          episodes.\n\n\
          | method | success | cost (s) | timeout | load limit | object lost | wall time (s) | policy |\n\
@@ -234,6 +251,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         plan.particles,
         plan.filter_substeps_for(context.task),
         context.task.physics.solver_iterations,
+        plan.estimator_config().roughening,
         plan.threads,
         plan.epsilon,
     );

@@ -88,11 +88,14 @@ fn an_evaluation_needs_something_to_evaluate() {
 fn the_filter_substeps_default_to_the_estimators_and_refuse_zero() {
     let default = estimator::EstimatorConfig::default().solver_iterations;
     let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
-    assert_eq!(eval.plan.filter_substeps, None);
-    let config = policy_host::eval::estimator_config(300, eval.plan.filter_substeps);
+    assert_eq!(eval.plan.filter.substeps, None);
+    let config = eval.plan.estimator_config();
     assert_eq!((config.particles, config.solver_iterations), (300, default));
-    let config = policy_host::eval::estimator_config(300, Some(4));
-    assert_eq!(config.solver_iterations, Some(4));
+    let exact = policy_host::eval::FilterOverrides {
+        substeps: Some(4),
+        ..Default::default()
+    };
+    assert_eq!(exact.config(300).solver_iterations, Some(4));
     let task_file =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks/peg-in-hole.toml");
     let task = model::Task::load(&task_file).unwrap();
@@ -121,6 +124,25 @@ fn the_filter_substeps_default_to_the_estimators_and_refuse_zero() {
             .err()
             .unwrap();
         assert!(e.starts_with("--filter-substeps"), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn the_roughening_defaults_to_the_estimators_and_refuses_what_is_not_a_bandwidth() {
+    let default = estimator::EstimatorConfig::default().roughening;
+    let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
+    assert_eq!(eval.plan.estimator_config().roughening, default);
+    let eval = EvalCli::parse(&args(&["--task", "t", "--roughening", "0.05"])).unwrap();
+    assert_eq!(eval.plan.estimator_config().roughening, 0.05);
+    let off = EvalCli::parse(&args(&["--task", "t", "--roughening", "0"])).unwrap();
+    assert_eq!(off.plan.estimator_config().roughening, 0.0);
+    let train = TrainCli::parse(&args(&["--task", "t", "--out", "o", "--roughening", "0.3"]));
+    assert_eq!(train.unwrap().plan.runner.estimator.roughening, 0.3);
+    for bad in ["-0.1", "inf", "NaN", "wide"] {
+        let e = EvalCli::parse(&args(&["--task", "t", "--roughening", bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--roughening"), "{bad}: {e}");
     }
 }
 

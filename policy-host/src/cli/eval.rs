@@ -22,6 +22,8 @@ options:
   --particles N              the estimator's particles [300]
   --filter-substeps N        solver substeps of the estimator's worlds with the arm; the
                              simulated truth uses the task's [the estimator's default, 1]
+  --roughening X             the filter's roughening bandwidth: resampled copies are jittered
+                             by X times their mixture component's spread [the estimator's]
   --encoder-sigma-scale X    multiply the task's encoder sigma (2 for the paper's 2 sigma_nom) [1]
   --threads N                worker threads [2]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
@@ -72,6 +74,7 @@ impl EvalCli {
                 "--trace",
                 "--measurement-sigma-deg",
                 "--filter-substeps",
+                "--roughening",
             ],
             USAGE,
         )?;
@@ -96,7 +99,7 @@ impl EvalCli {
             seed: flags.get("--seed", 1)?,
             epsilon: flags.fraction("--epsilon", 0.0)?,
             measurement_sigma_deg: flags.optional_sigma_deg("--measurement-sigma-deg")?,
-            filter_substeps: flags.optional_substeps("--filter-substeps")?,
+            filter: flags.filter_overrides()?,
         };
         let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
         if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {

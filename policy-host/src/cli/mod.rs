@@ -113,6 +113,20 @@ impl Flags {
         }
     }
 
+    /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`.
+    pub fn filter_overrides(&self) -> Result<crate::eval::FilterOverrides, String> {
+        let roughening: Option<f64> = self.optional("--roughening")?;
+        if let Some(h) = roughening.filter(|h| !(h.is_finite() && *h >= 0.0)) {
+            return Err(format!(
+                "--roughening: {h} must be a finite bandwidth of 0 or more"
+            ));
+        }
+        Ok(crate::eval::FilterOverrides {
+            substeps: self.optional_substeps("--filter-substeps")?,
+            roughening,
+        })
+    }
+
     /// The estimator's solver substeps in the worlds with the arm, if given: a count of 1 or
     /// more.
     pub fn optional_substeps(&self, flag: &str) -> Result<Option<u32>, String> {

@@ -37,6 +37,8 @@ options:
   --particles N              the estimator's particles during training [30]
   --filter-substeps N        solver substeps of the estimator's worlds with the arm; the
                              simulated truth uses the task's [the estimator's default, 1]
+  --roughening X             the filter's roughening bandwidth: resampled copies are jittered
+                             by X times their mixture component's spread [the estimator's]
   --threads N                rollout worker threads [2]
   --seed N                   seed of everything [1]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
@@ -108,6 +110,7 @@ impl TrainCli {
                 "--failure-penalty",
                 "--timeout-is-failure",
                 "--filter-substeps",
+                "--roughening",
             ],
             USAGE,
         )?;
@@ -135,10 +138,9 @@ impl TrainCli {
             observability,
             runner: RunnerSettings {
                 observability,
-                estimator: crate::eval::estimator_config(
-                    flags.get("--particles", 30)?,
-                    flags.optional_substeps("--filter-substeps")?,
-                ),
+                estimator: flags
+                    .filter_overrides()?
+                    .config(flags.get("--particles", 30)?),
                 rt: rt_loop::config::RtConfig::default(),
                 measurement_sigma_rad: flags
                     .optional_sigma_deg("--measurement-sigma-deg")?
