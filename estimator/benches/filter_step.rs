@@ -5,6 +5,9 @@
 //! that 300 particles at 200 Hz require, split into the stretches out of and in contact. The
 //! particle sets are written to `target/gmm-sets.csv` for `benches/sklearn_gmm.py`, which this
 //! benchmark runs when Python is available.
+//!
+//! `PROPRIO_PARTICLES` sets the particles (300), `PROPRIO_ROUGHENING` the roughening bandwidth
+//! (the estimator's default).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -42,9 +45,15 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(300usize);
+    let defaults = EstimatorConfig::default();
+    let roughening = std::env::var("PROPRIO_ROUGHENING")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(defaults.roughening);
     let config = EstimatorConfig {
         particles,
-        ..EstimatorConfig::default()
+        roughening,
+        ..defaults
     };
     let mut run = TouchRun::new(21);
     let mut filter = ParticleFilter::new(&run.task, config).unwrap();
@@ -79,7 +88,7 @@ fn main() {
         run.advance(setpoint);
     }
     println!(
-        "filter step, {particles} particles, scripted touch sequence ({} steps)",
+        "filter step, {particles} particles, roughening {roughening}, scripted touch sequence ({} steps)",
         run.setpoints.len()
     );
     print_latency("step, no particle near contact", &free);

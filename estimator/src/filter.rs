@@ -425,7 +425,9 @@ impl ParticleFilter {
         let dof = self.robot.dof();
         let h = self.config.roughening;
         for p in self.particles.iter_mut().filter(|p| ready(p)) {
-            let component = owning_component(gmm, &sample_of(p, dof));
+            let Some(component) = owning_component(gmm, &sample_of(p, dof)) else {
+                continue;
+            };
             let sigma_x = h * component.var_linear[dof].sqrt();
             let sigma_y = h * component.var_linear[dof + 1].sqrt();
             let sigma_yaw = h * component.var_orientation[2].sqrt();
@@ -456,13 +458,15 @@ fn sample_of(p: &Particle, dof: usize) -> Sample {
     }
 }
 
-/// The component most responsible for `sample`.
-fn owning_component<'g>(gmm: &'g crate::gmm::Gmm, sample: &Sample) -> &'g crate::gmm::Component {
+/// The component most responsible for `sample` (none only in a mixture without components).
+fn owning_component<'g>(
+    gmm: &'g crate::gmm::Gmm,
+    sample: &Sample,
+) -> Option<&'g crate::gmm::Component> {
     let score = |c: &crate::gmm::Component| c.heft.ln() + c.log_density(sample, gmm.n_linear);
     gmm.components
         .iter()
         .max_by(|a, b| score(a).total_cmp(&score(b)))
-        .expect("a fitted mixture has components")
 }
 
 /// Merges samples that are the same configuration (copies left by resampling) into one of
