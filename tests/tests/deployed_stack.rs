@@ -142,8 +142,12 @@ fn the_installed_simulated_stack_rides_out_an_estimator_restart() {
         stale_rate(&before, &during),
         stale_rate(&resumed, &later)
     );
+    // Behaviour, not speed: beliefs reach the rt-loop again. How many cycles still see a stale
+    // one depends on how fast the estimator runs beside the other processes on this host (from
+    // 0.08 to 0.30 on a loaded 2-core machine, with 150 particles); without the estimator it is
+    // nearly 1.
     assert!(
-        stale_rate(&resumed, &later) < 0.2,
+        stale_rate(&resumed, &later) < 0.5 * stale_rate(&before, &during),
         "rt-loop did not resume: {resumed:?} → {later:?}"
     );
     drop(estimator);
