@@ -148,8 +148,8 @@ fn the_installed_simulated_stack_rides_out_an_estimator_restart() {
     );
     // Behaviour, not speed: beliefs reach the rt-loop again. How many cycles still see a stale
     // one depends on how fast the estimator runs beside the other processes on this host (from
-    // 0.02 to 0.52 on a 2-core machine, with 150 particles, before the change as after it);
-    // without the estimator every cycle does.
+    // 0.02 to 0.52 on a 2-core machine with 150 particles, with either roughening of decision
+    // 0007); without the estimator every cycle does.
     assert!(
         stale_rate(&resumed, &later) < 0.9 * stale_rate(&before, &during),
         "rt-loop did not resume: {resumed:?} → {later:?}"
