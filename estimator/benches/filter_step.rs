@@ -16,9 +16,10 @@ use std::io::Write;
 use std::time::Instant;
 
 use common::{TouchRun, print_latency, step_histogram};
+use estimator::filter::sample_of;
+use estimator::gmm::Sample;
 use estimator::gmm::em::{EmFitter, EmSettings};
 use estimator::gmm::quaternion::tangent;
-use estimator::gmm::{Linear, Sample};
 use estimator::{EstimatorConfig, ParticleFilter};
 
 fn samples_of(filter: &ParticleFilter) -> Vec<Sample> {
@@ -26,30 +27,24 @@ fn samples_of(filter: &ParticleFilter) -> Vec<Sample> {
     filter
         .particles()
         .iter()
-        .map(|p| {
-            let mut linear = Linear::zeros();
-            linear.as_mut_slice()[..dof].copy_from_slice(&p.state.q_rad.as_slice()[..dof]);
-            linear.as_mut_slice()[dof..dof + 3]
-                .copy_from_slice(p.state.pose_world_object.translation.vector.as_slice());
-            Sample {
-                linear,
-                orientation: p.state.pose_world_object.rotation,
-                weight: p.log_weight.exp(),
-            }
-        })
+        .map(|p| sample_of(p, dof))
         .collect()
 }
 
+/// The environment variable `name` parsed, or `default` if it is not set.
+fn env_or<T: std::str::FromStr>(name: &str, default: T) -> T {
+    match std::env::var(name) {
+        Ok(text) => text
+            .parse()
+            .unwrap_or_else(|_| panic!("{name}={text} does not parse")),
+        Err(_) => default,
+    }
+}
+
 fn main() {
-    let particles = std::env::var("PROPRIO_PARTICLES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(300usize);
+    let particles = env_or("PROPRIO_PARTICLES", 300usize);
     let defaults = EstimatorConfig::default();
-    let roughening = std::env::var("PROPRIO_ROUGHENING")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(defaults.roughening);
+    let roughening = env_or("PROPRIO_ROUGHENING", defaults.roughening);
     let config = EstimatorConfig {
         particles,
         roughening,

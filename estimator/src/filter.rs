@@ -446,7 +446,7 @@ impl ParticleFilter {
 }
 
 /// A particle as a sample of the mixture's space: [joints; object position], orientation.
-fn sample_of(p: &Particle, dof: usize) -> Sample {
+pub fn sample_of(p: &Particle, dof: usize) -> Sample {
     let mut linear = Linear::zeros();
     linear.as_mut_slice()[..dof].copy_from_slice(&p.state.q_rad.as_slice()[..dof]);
     linear.as_mut_slice()[dof..dof + 3]
