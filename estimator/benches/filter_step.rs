@@ -7,7 +7,8 @@
 //! benchmark runs when Python is available.
 //!
 //! `PROPRIO_PARTICLES` sets the particles (300), `PROPRIO_ROUGHENING` the roughening bandwidth
-//! (the estimator's default).
+//! and `PROPRIO_ROUGHENING_SHRINKS` (true or false) its Liu–West shrinkage (both the
+//! estimator's defaults).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -45,9 +46,11 @@ fn main() {
     let particles = env_or("PROPRIO_PARTICLES", 300usize);
     let defaults = EstimatorConfig::default();
     let roughening = env_or("PROPRIO_ROUGHENING", defaults.roughening);
+    let roughening_shrinks = env_or("PROPRIO_ROUGHENING_SHRINKS", defaults.roughening_shrinks);
     let config = EstimatorConfig {
         particles,
         roughening,
+        roughening_shrinks,
         ..defaults
     };
     let mut run = TouchRun::new(21);
@@ -83,7 +86,7 @@ fn main() {
         run.advance(setpoint);
     }
     println!(
-        "filter step, {particles} particles, roughening {roughening}, scripted touch sequence ({} steps)",
+        "filter step, {particles} particles, roughening {roughening} (shrinks: {roughening_shrinks}), scripted touch sequence ({} steps)",
         run.setpoints.len()
     );
     print_latency("step, no particle near contact", &free);

@@ -43,6 +43,9 @@ pub struct EstimatorConfig {
     /// and yaw jittered, once its arm is free and its object at rest, by this times the
     /// standard deviations of the mixture component it belongs to (0: no roughening).
     pub roughening: f64,
+    /// Whether each copy is pulled towards its component's mean by 1 − √(1 − h²) of its offset
+    /// before the jitter (Liu and West's shrinkage), so roughening keeps the component's spread.
+    pub roughening_shrinks: bool,
     /// The ESS (fraction of N_P) below which the step is flagged as starvation.
     pub starvation_ess_fraction: f64,
     /// The best particle's χ² (normalised squared residual over the joints) above which the
@@ -81,6 +84,7 @@ impl Default for EstimatorConfig {
             rest_steps: 10,
             rest_friction_fraction: 0.5,
             roughening: 0.35,
+            roughening_shrinks: false,
             starvation_ess_fraction: 0.05,
             degenerate_chi2: 41.0,
             reseed_fraction: 0.25,
@@ -123,7 +127,7 @@ impl EstimatorConfig {
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
         let fraction = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(&'static str, bool, &'static str); 13] = [
+        let checks: [(&'static str, bool, &'static str); 14] = [
             (
                 "threads",
                 (1..=64).contains(&self.threads),
@@ -173,6 +177,11 @@ impl EstimatorConfig {
                 "roughening",
                 self.roughening.is_finite() && self.roughening >= 0.0,
                 "a bandwidth >= 0",
+            ),
+            (
+                "roughening",
+                !self.roughening_shrinks || self.roughening <= 1.0,
+                "a bandwidth <= 1 when roughening shrinks",
             ),
             (
                 "starvation_ess_fraction",

@@ -18,9 +18,8 @@
 //! from the prior). Each is reported in the belief's flags.
 
 use model::{JointVector, RobotModel, Task, TaskError};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use shm_types::{Belief, BeliefFlags, MessageError, StepRecord};
 use sim::{Setpoint, WorldState};
 
@@ -31,6 +30,7 @@ use crate::gmm::{Linear, Sample};
 use crate::motion::{MotionModel, StepCounts, mix};
 use crate::particle::Particle;
 use crate::resample;
+use crate::roughening::RougheningKernel;
 
 /// Why a record was refused. Refused records change nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -414,6 +414,10 @@ impl ParticleFilter {
     /// mixture component the copy belongs to. A copy made in contact waits until the contact
     /// is over: jittered at once its object would sit in the arm, and never jittered it stays
     /// an exact copy, so that the set would lose a hypothesis at every resampling in contact.
+    ///
+    /// With `roughening_shrinks`, each copy is first pulled towards its component's mean by
+    /// 1 − √(1 − h²) of its offset (Liu and West's kernel shrinkage), so the jitter keeps the
+    /// component's spread instead of widening the copies' variance by a factor 1 + h².
     fn roughen(&mut self) {
         let ready = |p: &Particle| p.awaits_roughening && p.shared_arm && p.rest_steps > 0;
         let Some(gmm) = &self.previous_gmm else {
@@ -423,22 +427,17 @@ impl ParticleFilter {
             return;
         }
         let dof = self.robot.dof();
-        let h = self.config.roughening;
+        let kernel = RougheningKernel::new(self.config.roughening, self.config.roughening_shrinks);
         for p in self.particles.iter_mut().filter(|p| ready(p)) {
             let Some(component) = owning_component(gmm, &sample_of(p, dof)) else {
                 continue;
             };
-            let sigma_x = h * component.var_linear[dof].sqrt();
-            let sigma_y = h * component.var_linear[dof + 1].sqrt();
-            let sigma_yaw = h * component.var_orientation[2].sqrt();
-            let pose = &mut p.state.pose_world_object;
-            pose.translation.x += sigma_x * self.rng.sample::<f64, _>(StandardNormal);
-            pose.translation.y += sigma_y * self.rng.sample::<f64, _>(StandardNormal);
-            let yaw = nalgebra::UnitQuaternion::from_axis_angle(
-                &nalgebra::Vector3::z_axis(),
-                sigma_yaw * self.rng.sample::<f64, _>(StandardNormal),
+            kernel.jitter(
+                &mut p.state.pose_world_object,
+                component,
+                dof,
+                &mut self.rng,
             );
-            pose.rotation = yaw * pose.rotation;
             p.awaits_roughening = false;
             self.counters.roughened_copies += 1;
         }

@@ -5,6 +5,7 @@
 //!   countermeasures).
 //! * [`motion`]: the motion model, which shares the arm's free-space motion and skips objects at
 //!   rest so that most particles cost almost nothing.
+//! * [`roughening`]: the jitter of resampled copies, optionally with Liu–West shrinkage.
 //! * [`gmm`]: EM for the QGMM, k-medoids seeding, the entropy bound.
 //! * [`belief`]: the mixture as the wire contract's `Belief`.
 
@@ -17,6 +18,7 @@ pub mod motion;
 pub mod particle;
 pub mod process;
 pub mod resample;
+pub mod roughening;
 pub mod touch;
 
 pub use config::EstimatorConfig;

@@ -39,6 +39,11 @@ fn errors_name_the_file_and_the_field() {
             "estimator.components",
         ),
         (
+            "shrink.toml",
+            "[estimator]\nroughening = 1.5\nroughening_shrinks = true\n",
+            "estimator.roughening",
+        ),
+        (
             "none.toml",
             "[estimator]\nthreads = 0\n",
             "estimator.threads",

@@ -129,6 +129,8 @@ pub struct FilterOverrides {
     pub substeps: Option<u32>,
     /// Roughening bandwidth (`EstimatorConfig::roughening`).
     pub roughening: Option<f64>,
+    /// Liu–West shrinkage before the jitter (`EstimatorConfig::roughening_shrinks`).
+    pub roughening_shrinks: Option<bool>,
 }
 
 impl FilterOverrides {
@@ -139,6 +141,9 @@ impl FilterOverrides {
             particles,
             solver_iterations: self.substeps.or(defaults.solver_iterations),
             roughening: self.roughening.unwrap_or(defaults.roughening),
+            roughening_shrinks: self
+                .roughening_shrinks
+                .unwrap_or(defaults.roughening_shrinks),
             ..defaults
         }
     }
@@ -237,7 +242,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
     let mut out = format!(
         "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles ({} solver substeps in \
-         the filter's worlds with the arm, {} in the simulated truth; roughening {}), {} worker \
+         the filter's worlds with the arm, {} in the simulated truth; roughening {}{}), {} worker \
          threads.\n\
          Policies choose ε-greedily with ε = {}; cost: mean time to goal of the successful \
          episodes.\n\n\
@@ -252,6 +257,11 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         plan.filter_substeps_for(context.task),
         context.task.physics.solver_iterations,
         plan.estimator_config().roughening,
+        if plan.estimator_config().roughening_shrinks {
+            " with Liu–West shrinkage"
+        } else {
+            ""
+        },
         plan.threads,
         plan.epsilon,
     );

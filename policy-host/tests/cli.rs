@@ -147,6 +147,25 @@ fn the_roughening_defaults_to_the_estimators_and_refuses_what_is_not_a_bandwidth
 }
 
 #[test]
+fn the_shrinkage_defaults_to_the_estimators_and_needs_a_bandwidth_of_at_most_one() {
+    let default = estimator::EstimatorConfig::default().roughening_shrinks;
+    let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
+    assert_eq!(eval.plan.estimator_config().roughening_shrinks, default);
+    let shrinks = ["--task", "t", "--roughening-shrinks", "true"];
+    let eval = EvalCli::parse(&args(&shrinks)).unwrap();
+    assert!(eval.plan.estimator_config().roughening_shrinks);
+    let train = TrainCli::parse(&args(&[&shrinks[..], &["--out", "o"]].concat())).unwrap();
+    assert!(train.plan.runner.estimator.roughening_shrinks);
+    let wide = [&shrinks[..], &["--roughening", "1.2"]].concat();
+    let e = EvalCli::parse(&args(&wide)).err().unwrap();
+    assert!(e.starts_with("--roughening"), "{e}");
+    let e = EvalCli::parse(&args(&["--task", "t", "--roughening-shrinks", "yes"]))
+        .err()
+        .unwrap();
+    assert!(e.starts_with("--roughening-shrinks"), "{e}");
+}
+
+#[test]
 fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
     let train = |extra: &[&str]| {
         let mut all = vec!["--task", "t", "--out", "o"];

@@ -24,6 +24,8 @@ options:
                              simulated truth uses the task's [the estimator's default, 1]
   --roughening X             the filter's roughening bandwidth: resampled copies are jittered
                              by X times their mixture component's spread [the estimator's]
+  --roughening-shrinks BOOL  pull each copy towards its component's mean first (Liu-West),
+                             so the jitter keeps the component's spread [the estimator's]
   --encoder-sigma-scale X    multiply the task's encoder sigma (2 for the paper's 2 sigma_nom) [1]
   --threads N                worker threads [2]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
@@ -75,6 +77,7 @@ impl EvalCli {
                 "--measurement-sigma-deg",
                 "--filter-substeps",
                 "--roughening",
+                "--roughening-shrinks",
             ],
             USAGE,
         )?;

@@ -113,7 +113,8 @@ impl Flags {
         }
     }
 
-    /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`.
+    /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`,
+    /// `--roughening-shrinks`.
     pub fn filter_overrides(&self) -> Result<crate::eval::FilterOverrides, String> {
         let roughening: Option<f64> = self.optional("--roughening")?;
         if let Some(h) = roughening.filter(|h| !(h.is_finite() && *h >= 0.0)) {
@@ -121,10 +122,19 @@ impl Flags {
                 "--roughening: {h} must be a finite bandwidth of 0 or more"
             ));
         }
-        Ok(crate::eval::FilterOverrides {
+        let overrides = crate::eval::FilterOverrides {
             substeps: self.optional_substeps("--filter-substeps")?,
             roughening,
-        })
+            roughening_shrinks: self.optional("--roughening-shrinks")?,
+        };
+        let config = overrides.config(1);
+        if config.roughening_shrinks && config.roughening > 1.0 {
+            return Err(format!(
+                "--roughening: {} must be at most 1 when roughening shrinks",
+                config.roughening
+            ));
+        }
+        Ok(overrides)
     }
 
     /// The estimator's solver substeps in the worlds with the arm, if given: a count of 1 or

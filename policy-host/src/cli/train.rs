@@ -39,6 +39,8 @@ options:
                              simulated truth uses the task's [the estimator's default, 1]
   --roughening X             the filter's roughening bandwidth: resampled copies are jittered
                              by X times their mixture component's spread [the estimator's]
+  --roughening-shrinks BOOL  pull each copy towards its component's mean first (Liu-West),
+                             so the jitter keeps the component's spread [the estimator's]
   --threads N                rollout worker threads [2]
   --seed N                   seed of everything [1]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
@@ -111,6 +113,7 @@ impl TrainCli {
                 "--timeout-is-failure",
                 "--filter-substeps",
                 "--roughening",
+                "--roughening-shrinks",
             ],
             USAGE,
         )?;
