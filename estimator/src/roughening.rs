@@ -1,5 +1,5 @@
 //! The roughening kernel: the jitter a resampled copy's object gets once its arm is free and
-//! the object at rest (`filter.rs`, `Filter::roughen`; decision 0007, "Roughening").
+//! the object at rest (`filter.rs`, `ParticleFilter::roughen`; decision 0007, "Roughening").
 //!
 //! The jitter covers the object's horizontal position and its yaw, the coordinates a touch
 //! localises, in units of the standard deviations of the mixture component the copy belongs
