@@ -80,46 +80,46 @@ fn mean_and_std(v: &[f64]) -> (f64, f64) {
 /// to the wrong coordinate.
 const TOLERANCE: f64 = 0.03;
 
-#[test]
-fn plain_roughening_widens_each_coordinate_by_the_bandwidth() {
-    let h: f64 = 0.8;
-    let widened = (1.0 + h * h).sqrt();
-    let offsets = roughened_offsets(RougheningKernel::new(h, false));
+/// Roughens copies drawn from the component with `kernel` and checks, in x, y and yaw, that
+/// their mean stays the component's and their spread is `expected` times the component's.
+fn assert_spread(kernel: RougheningKernel, expected: f64, label: &str) {
+    let offsets = roughened_offsets(kernel);
     for (name, v, sigma) in [
         ("x", &offsets[0], SIGMA_X_M),
         ("y", &offsets[1], SIGMA_Y_M),
         ("yaw", &offsets[2], SIGMA_YAW_RAD),
     ] {
         let (mean, std) = mean_and_std(v);
-        assert!(mean.abs() < 0.05 * sigma, "{name}: mean offset {mean}");
         assert!(
-            (std / sigma / widened - 1.0).abs() < TOLERANCE,
-            "{name}: spread {} of the component's, expected {widened}",
+            mean.abs() < 0.05 * sigma,
+            "{label}, {name}: mean offset {mean}"
+        );
+        assert!(
+            (std / sigma / expected - 1.0).abs() < TOLERANCE,
+            "{label}, {name}: spread {} of the component's, expected {expected}",
             std / sigma
         );
     }
 }
 
 #[test]
+fn plain_roughening_widens_each_coordinate_by_the_bandwidth() {
+    let h: f64 = 0.8;
+    assert_spread(
+        RougheningKernel::new(h, false),
+        (1.0 + h * h).sqrt(),
+        "plain h 0.8",
+    );
+}
+
+#[test]
 fn shrinking_roughening_keeps_the_components_mean_and_spread() {
     for h in [0.35, 0.8] {
-        let offsets = roughened_offsets(RougheningKernel::new(h, true));
-        for (name, v, sigma) in [
-            ("x", &offsets[0], SIGMA_X_M),
-            ("y", &offsets[1], SIGMA_Y_M),
-            ("yaw", &offsets[2], SIGMA_YAW_RAD),
-        ] {
-            let (mean, std) = mean_and_std(v);
-            assert!(
-                mean.abs() < 0.05 * sigma,
-                "h {h}, {name}: mean offset {mean}"
-            );
-            assert!(
-                (std / sigma - 1.0).abs() < TOLERANCE,
-                "h {h}, {name}: spread {} of the component's, expected 1",
-                std / sigma
-            );
-        }
+        assert_spread(
+            RougheningKernel::new(h, true),
+            1.0,
+            &format!("shrinking h {h}"),
+        );
     }
 }
 
