@@ -97,6 +97,16 @@ impl Default for EstimatorConfig {
     }
 }
 
+/// The field of a configuration that is out of range, and what it should be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("field `estimator.{field}`: expected {expected}")]
+pub struct InvalidField {
+    /// The field, as the `[estimator]` table spells it.
+    pub field: &'static str,
+    /// What was expected.
+    pub expected: &'static str,
+}
+
 /// Why the configuration was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -125,6 +135,16 @@ impl EstimatorConfig {
 
     /// Checks ranges; `file` names the source in errors.
     pub fn validate(&self, file: &Path) -> Result<(), ConfigError> {
+        self.check().map_err(|e| ConfigError::Invalid {
+            file: file.to_path_buf(),
+            field: e.field,
+            expected: e.expected,
+        })
+    }
+
+    /// Checks ranges, whatever the source of the values: a file (`validate`) or the flags of a
+    /// command line, which name the field in their own terms.
+    pub fn check(&self) -> Result<(), InvalidField> {
         let fraction = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
         let positive = |v: f64| v.is_finite() && v > 0.0;
         let checks: [(&'static str, bool, &'static str); 14] = [
@@ -199,17 +219,12 @@ impl EstimatorConfig {
                 "a fraction in [0, 1]",
             ),
         ];
-        if let Some((field, _, expected)) = checks.iter().find(|(_, ok, _)| !ok) {
-            return Err(ConfigError::Invalid {
-                file: file.to_path_buf(),
-                field,
-                expected,
-            });
+        if let Some(&(field, _, expected)) = checks.iter().find(|(_, ok, _)| !ok) {
+            return Err(InvalidField { field, expected });
         }
         if self.threads > 1 && self.cpu_core.is_some() {
             // Threads inherit the pinned thread's affinity: every worker would share its core.
-            return Err(ConfigError::Invalid {
-                file: file.to_path_buf(),
+            return Err(InvalidField {
                 field: "threads",
                 expected: "1 with `cpu_core` set (workers would all share the pinned core), \
                            or `cpu_core` left out",
@@ -219,8 +234,7 @@ impl EstimatorConfig {
             .solver_iterations
             .is_some_and(|n| !(1..=64).contains(&n))
         {
-            return Err(ConfigError::Invalid {
-                file: file.to_path_buf(),
+            return Err(InvalidField {
                 field: "solver_iterations",
                 expected: "1..=64 iterations",
             });

@@ -21,5 +21,5 @@ pub mod resample;
 pub mod roughening;
 pub mod touch;
 
-pub use config::EstimatorConfig;
+pub use config::{EstimatorConfig, InvalidField};
 pub use filter::{ParticleFilter, Rejection, StepReport};

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use estimator::EstimatorConfig;
+use estimator::{EstimatorConfig, InvalidField};
 
 #[test]
 fn the_shipped_example_configuration_is_valid() {
@@ -59,4 +59,26 @@ fn errors_name_the_file_and_the_field() {
         let err = EstimatorConfig::load(&path).unwrap_err().to_string();
         assert!(err.contains(name) && err.contains(mention), "{name}: {err}");
     }
+}
+
+#[test]
+fn the_check_names_the_field_whatever_the_source() {
+    assert_eq!(EstimatorConfig::default().check(), Ok(()));
+    let wide = EstimatorConfig {
+        roughening: 1.5,
+        roughening_shrinks: true,
+        ..EstimatorConfig::default()
+    };
+    assert_eq!(
+        wide.check().map_err(|e| e.field),
+        Err("roughening"),
+        "shrinkage needs a bandwidth of at most 1"
+    );
+    let many = EstimatorConfig {
+        particles: 20_000,
+        ..EstimatorConfig::default()
+    };
+    let err: InvalidField = many.check().unwrap_err();
+    assert_eq!(err.field, "particles");
+    assert!(err.to_string().contains("estimator.particles"), "{err}");
 }

@@ -166,6 +166,24 @@ fn the_shrinkage_defaults_to_the_estimators_and_needs_a_bandwidth_of_at_most_one
 }
 
 #[test]
+fn the_estimators_own_ranges_are_refused_naming_the_flag() {
+    for (flag, bad) in [
+        ("--particles", "20000"),
+        ("--filter-substeps", "65"),
+        ("--roughening", "NaN"),
+    ] {
+        let e = EvalCli::parse(&args(&["--task", "t", flag, bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with(flag), "{flag} {bad}: {e}");
+        let e = TrainCli::parse(&args(&["--task", "t", "--out", "o", flag, bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with(flag), "train {flag} {bad}: {e}");
+    }
+}
+
+#[test]
 fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
     let train = |extra: &[&str]| {
         let mut all = vec!["--task", "t", "--out", "o"];

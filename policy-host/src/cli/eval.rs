@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::Flags;
+use super::{Flags, checked_estimator};
 use crate::eval::{EvalPlan, Method};
 
 /// Command-line help.
@@ -104,6 +104,7 @@ impl EvalCli {
             measurement_sigma_deg: flags.optional_sigma_deg("--measurement-sigma-deg")?,
             filter: flags.filter_overrides()?,
         };
+        checked_estimator(plan.estimator_config())?;
         let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
         if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {
             return Err("--encoder-sigma-scale must be a positive number".into());

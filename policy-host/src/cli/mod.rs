@@ -114,39 +114,13 @@ impl Flags {
     }
 
     /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`,
-    /// `--roughening-shrinks`.
+    /// `--roughening-shrinks`. Their ranges are the estimator's: see [`checked_estimator`].
     pub fn filter_overrides(&self) -> Result<crate::eval::FilterOverrides, String> {
-        let roughening: Option<f64> = self.optional("--roughening")?;
-        if let Some(h) = roughening.filter(|h| !(h.is_finite() && *h >= 0.0)) {
-            return Err(format!(
-                "--roughening: {h} must be a finite bandwidth of 0 or more"
-            ));
-        }
-        let overrides = crate::eval::FilterOverrides {
-            substeps: self.optional_substeps("--filter-substeps")?,
-            roughening,
+        Ok(crate::eval::FilterOverrides {
+            substeps: self.optional("--filter-substeps")?,
+            roughening: self.optional("--roughening")?,
             roughening_shrinks: self.optional("--roughening-shrinks")?,
-        };
-        let config = overrides.config(1);
-        if config.roughening_shrinks && config.roughening > 1.0 {
-            return Err(format!(
-                "--roughening: {} must be at most 1 when roughening shrinks",
-                config.roughening
-            ));
-        }
-        Ok(overrides)
-    }
-
-    /// The estimator's solver substeps in the worlds with the arm, if given: a count of 1 or
-    /// more.
-    pub fn optional_substeps(&self, flag: &str) -> Result<Option<u32>, String> {
-        let value: Option<u32> = self.optional(flag)?;
-        match value {
-            Some(0) => Err(format!(
-                "{flag}: 0 substeps cannot step a world; give 1 or more"
-            )),
-            _ => Ok(value),
-        }
+        })
     }
 
     /// A path that must be given.
@@ -155,4 +129,21 @@ impl Flags {
             .map(PathBuf::from)
             .ok_or_else(|| format!("{flag} is required\n\n{}", self.usage))
     }
+}
+
+/// `config` if the estimator accepts it (`EstimatorConfig::check`, the rules a config file
+/// meets); otherwise an error that names the flag which set the field out of range.
+pub fn checked_estimator(
+    config: estimator::EstimatorConfig,
+) -> Result<estimator::EstimatorConfig, String> {
+    config.check().map_err(|e| {
+        let flag = match e.field {
+            "particles" => "--particles",
+            "solver_iterations" => "--filter-substeps",
+            "roughening" | "roughening_shrinks" => "--roughening",
+            _ => return e.to_string(),
+        };
+        format!("{flag}: expected {}", e.expected)
+    })?;
+    Ok(config)
 }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use super::Flags;
+use super::{Flags, checked_estimator};
 use crate::dqn::DqnSettings;
 use crate::episode::{Observability, RunnerSettings};
 use crate::train::TrainingPlan;
@@ -141,9 +141,11 @@ impl TrainCli {
             observability,
             runner: RunnerSettings {
                 observability,
-                estimator: flags
-                    .filter_overrides()?
-                    .config(flags.get("--particles", 30)?),
+                estimator: checked_estimator(
+                    flags
+                        .filter_overrides()?
+                        .config(flags.get("--particles", 30)?),
+                )?,
                 rt: rt_loop::config::RtConfig::default(),
                 measurement_sigma_rad: flags
                     .optional_sigma_deg("--measurement-sigma-deg")?
