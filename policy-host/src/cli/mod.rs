@@ -140,7 +140,7 @@ pub fn checked_estimator(
         let flag = match e.field {
             "particles" => "--particles",
             "solver_iterations" => "--filter-substeps",
-            "roughening" | "roughening_shrinks" => "--roughening",
+            "roughening" => "--roughening",
             _ => return e.to_string(),
         };
         format!("{flag}: expected {}", e.expected)
