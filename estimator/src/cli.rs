@@ -108,4 +108,27 @@ impl Cli {
             config.output_dir = dir.clone();
         }
     }
+
+    /// Checks `config` after [`Self::apply`] by the estimator's own rules
+    /// ([`EstimatorConfig::check`]). A field out of range that one of the flags set is named by
+    /// that flag and its value; any other is named as its `[estimator]` field, in the
+    /// configuration file if there is one.
+    pub fn check(&self, config: &EstimatorConfig) -> Result<(), String> {
+        let Err(e) = config.check() else {
+            return Ok(());
+        };
+        let given = match e.field {
+            "particles" => self.particles.map(|n| ("--particles", n.to_string())),
+            "sigma_multiplier" => self
+                .sigma_multiplier
+                .map(|m| ("--sigma-multiplier", m.to_string())),
+            "threads" => self.threads.map(|n| ("--threads", n.to_string())),
+            _ => None,
+        };
+        Err(match (given, &self.config) {
+            (Some((flag, value)), _) => format!("{flag} {value}: expected {}", e.expected),
+            (None, Some(file)) => format!("{}: {e}", file.display()),
+            (None, None) => e.to_string(),
+        })
+    }
 }

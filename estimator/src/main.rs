@@ -1,6 +1,5 @@
 //! `proprio-estimator`: the particle filter process.
 
-use std::path::Path;
 use std::process::ExitCode;
 
 use estimator::EstimatorConfig;
@@ -34,9 +33,7 @@ fn run(cli: &Cli) -> Result<(), String> {
         None => EstimatorConfig::default(),
     };
     cli.apply(&mut config);
-    config
-        .validate(Path::new("<command line>"))
-        .map_err(|e| e.to_string())?;
+    cli.check(&config)?;
     let task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
     if let Some(core) = config.cpu_core {
         pin(core)?;

@@ -82,3 +82,26 @@ fn the_check_names_the_field_whatever_the_source() {
     assert_eq!(err.field, "particles");
     assert!(err.to_string().contains("estimator.particles"), "{err}");
 }
+
+#[test]
+fn the_command_line_names_the_flag_that_set_a_field_out_of_range() {
+    use estimator::cli::Cli;
+    let check = |list: &[&str]| {
+        let mut all = vec!["--task".to_string(), "t.toml".to_string()];
+        all.extend(list.iter().map(|s| s.to_string()));
+        let cli = Cli::parse(&all).unwrap();
+        let mut config = EstimatorConfig::default();
+        cli.apply(&mut config);
+        cli.check(&config)
+    };
+    assert_eq!(check(&["--particles", "500", "--threads", "2"]), Ok(()));
+    for (flag, value) in [
+        ("--particles", "0"),
+        ("--particles", "20000"),
+        ("--threads", "65"),
+        ("--sigma-multiplier", "0"),
+    ] {
+        let e = check(&[flag, value]).unwrap_err();
+        assert!(e.starts_with(&format!("{flag} {value}: expected ")), "{e}");
+    }
+}
