@@ -38,6 +38,8 @@ options:
   --policy FILE        policy model [policy-host/models/peg-in-hole.onnx]
   --epsilon X          the policy's exploration, a random controller with probability X per
                        decision [0.1: how the shipped models are evaluated]
+  --exploration-hold N keep each random controller for 1..=N decisions, drawn uniformly
+                       (for the guarded task's controllers, which take several) [1]
   --episodes N         episodes [3]
   --seed N             seed of the first episode; the others follow [10000000]
   --particles N        the estimator's particles [150: what keeps up beside rt-loop and the
@@ -146,6 +148,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
             "--task",
             "--policy",
             "--epsilon",
+            "--exploration-hold",
             "--episodes",
             "--seed",
             "--particles",
@@ -163,6 +166,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
             PathBuf::from("policy-host/models/peg-in-hole.onnx"),
         )?,
         policy_epsilon: flags.get("--epsilon", policy_host::episode::chooser::SHIPPED_EPSILON)?,
+        policy_exploration_hold: flags.get("--exploration-hold", 1)?,
         episodes: flags.get("--episodes", 3)?,
         first_seed: flags.get("--seed", policy_host::eval::EVAL_SEED_BASE)?,
         particles: flags.get("--particles", 150)?,
@@ -188,8 +192,10 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
                 .into(),
         );
     }
-    if plan.episodes == 0 || plan.particles < 2 {
-        return Err("--episodes must be at least 1 and --particles at least 2".into());
+    if plan.episodes == 0 || plan.particles < 2 || plan.policy_exploration_hold == 0 {
+        return Err(
+            "--episodes and --exploration-hold must be at least 1, --particles at least 2".into(),
+        );
     }
     Ok(plan)
 }

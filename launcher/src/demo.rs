@@ -48,6 +48,8 @@ pub struct DemoPlan {
     pub policy: PathBuf,
     /// The policy's exploration ε (see `proprio-policy-host --help`).
     pub policy_epsilon: f64,
+    /// Longest hold of the policy's random controllers, in decisions (1: no hold).
+    pub policy_exploration_hold: u32,
     /// Episodes to run.
     pub episodes: usize,
     /// Seed of the first episode; the others follow.
@@ -136,6 +138,7 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
     let particles = plan.particles.to_string();
     let policy = plan.policy.to_string_lossy().to_string();
     let epsilon = plan.policy_epsilon.to_string();
+    let hold = plan.policy_exploration_hold.to_string();
     let common = ["--task", task.as_str(), "--prefix", prefix];
     let (bind, histogram) = match plan.hardware {
         Hardware::Sim => (String::new(), String::new()),
@@ -178,6 +181,8 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
                 &policy,
                 "--epsilon",
                 &epsilon,
+                "--exploration-hold",
+                &hold,
                 "--output-dir",
                 &out,
             ],

@@ -102,6 +102,8 @@ pub struct EvalPlan {
     pub seed: u64,
     /// Exploration ε of the policies (0: greedy).
     pub epsilon: f64,
+    /// Each exploring choice is kept for up to this many decisions (1: a new choice at each).
+    pub exploration_hold: u32,
     /// The simulated encoders' noise (deg), if not the task's encoder sigma.
     pub measurement_sigma_deg: Option<f64>,
     /// What the estimator changes of its defaults.
@@ -172,6 +174,7 @@ pub fn evaluate(
                 path: policy,
                 metadata: &expected,
                 epsilon: plan.epsilon,
+                hold_max: plan.exploration_hold,
                 seed: plan.seed,
             },
             Some(policy.clone()),
@@ -237,6 +240,15 @@ pub struct TableContext<'a> {
     pub condition: String,
 }
 
+/// How the table names the exploration's hold: nothing for the plain ε-greedy choice.
+fn hold_phrase(hold_max: u32) -> String {
+    if hold_max > 1 {
+        format!(", each random controller kept for 1..={hold_max} decisions")
+    } else {
+        String::new()
+    }
+}
+
 /// The results as Markdown, in the layout of the paper's Tables I and II.
 pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
@@ -244,7 +256,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles ({} solver substeps in \
          the filter's worlds with the arm, {} in the simulated truth; roughening {}{}), {} worker \
          threads.\n\
-         Policies choose ε-greedily with ε = {}; cost: mean time to goal of the successful \
+         Policies choose ε-greedily with ε = {}{}; cost: mean time to goal of the successful \
          episodes.\n\n\
          | method | success | cost (s) | timeout | load limit | object lost | wall time (s) | policy |\n\
          |---|---|---|---|---|---|---|---|\n",
@@ -264,6 +276,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         },
         plan.threads,
         plan.epsilon,
+        hold_phrase(plan.exploration_hold),
     );
     for r in results {
         let cost = r.mean_cost_s.map_or("–".to_string(), |c| format!("{c:.1}"));

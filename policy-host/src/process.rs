@@ -2,7 +2,7 @@
 //!
 //! Each decision takes the newest valid `Belief`, turns it into features (the layout shared with
 //! training, [`crate::features`]), runs the network under tract and publishes the arg-max (or,
-//! with an exploration ε, now and then a random controller: [`explore`]) as a
+//! with an exploration ε, now and then a random controller: [`Exploration`]) as a
 //! `ControllerChoice` that carries the Q-values and the belief's sequence number. A belief that
 //! says the estimator started afresh (a new episode, or a restart) is decided on at once, so the
 //! first choice of an episode does not wait for the next period. A belief re-anchored after
@@ -23,7 +23,7 @@ use shm_types::{
     Belief, BeliefFlags, Channel, ControllerChoice, Health, ProcessKind, ProcessState,
 };
 
-use crate::episode::chooser::explore;
+use crate::episode::chooser::Exploration;
 use crate::features::{BELIEF_LAYOUT, FeatureLayout};
 use crate::onnx::PolicyMetadata;
 use crate::policy::{Policy, PolicyError};
@@ -89,6 +89,8 @@ pub struct HostParams {
     pub output_dir: PathBuf,
     /// Exploration ε: a random controller with this probability at a decision (0: greedy).
     pub epsilon: f64,
+    /// Each random controller is kept for up to this many decisions (1: a new choice at each).
+    pub exploration_hold: u32,
     /// Seed of the exploration.
     pub seed: u64,
 }
@@ -123,6 +125,7 @@ pub struct PolicyHost {
     next_due_ns: u64,
     health_seq: u64,
     heartbeat: ipc::systemd::Heartbeat,
+    exploration: Exploration,
     rng: ChaCha8Rng,
 }
 
@@ -139,6 +142,7 @@ impl PolicyHost {
     ) -> Self {
         let n_controllers = policy.metadata().n_controllers;
         let seed = params.seed;
+        let exploration = Exploration::new(params.epsilon, params.exploration_hold);
         Self {
             features: vec![0.0; layout.belief_len()],
             q: vec![0.0; n_controllers],
@@ -153,6 +157,7 @@ impl PolicyHost {
             next_due_ns: 0,
             health_seq: 0,
             heartbeat: ipc::systemd::Heartbeat::new(),
+            exploration,
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
@@ -189,6 +194,11 @@ impl PolicyHost {
     /// Takes the waiting beliefs and decides if a decision is due; returns whether it decided.
     pub fn poll(&mut self) -> bool {
         let restarted = self.receive();
+        if restarted {
+            // A new episode (or a restarted estimator): a random controller held for the old
+            // belief is not carried over.
+            self.exploration.drop_hold();
+        }
         let now = monotonic_ns();
         // An early decision at most every fifth of a period: a filter that re-initialises often
         // (falling behind under load) must not turn the policy into a fast one.
@@ -247,7 +257,7 @@ impl PolicyHost {
             self.counters.inference_failures += 1;
             return false;
         }
-        let index = explore(&self.q, self.params.epsilon, &mut self.rng);
+        let index = self.exploration.choose(&self.q, &mut self.rng);
         let choice = ControllerChoice::new(
             self.counters.choices + 1,
             monotonic_ns(),

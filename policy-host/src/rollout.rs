@@ -9,7 +9,7 @@ use model::task::Task;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::episode::chooser::{GreedyChooser, PolicyChooser, RandomChooser};
+use crate::episode::chooser::{Exploration, GreedyChooser, PolicyChooser, RandomChooser};
 use crate::episode::{Chooser, Episode, EpisodeError, EpisodeRunner, Outcome, RunnerSettings};
 use crate::network::QNetwork;
 use crate::policy::Policy;
@@ -44,6 +44,8 @@ pub enum ChooserSpec<'a> {
         metadata: &'a crate::onnx::PolicyMetadata,
         /// Its exploration ε (0: greedy).
         epsilon: f64,
+        /// Each exploring controller is kept for up to this many decisions.
+        hold_max: u32,
         /// Seed of the exploration; `seed` mixes into each episode's stream.
         seed: u64,
     },
@@ -120,10 +122,11 @@ fn work(
             path,
             metadata,
             epsilon,
+            hold_max,
             seed,
         } => Some(PolicyChooser::with_exploration(
             Policy::load(path, metadata)?,
-            epsilon,
+            Exploration::new(epsilon, hold_max),
             ChaCha8Rng::seed_from_u64(seed),
         )),
         _ => None,

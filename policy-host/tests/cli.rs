@@ -200,6 +200,32 @@ fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
 }
 
 #[test]
+fn the_evaluation_and_the_host_hold_exploration_as_training_does() {
+    let eval = |extra: &[&str]| {
+        let mut all = vec!["--task", "t", "--policy", "p.onnx"];
+        all.extend_from_slice(extra);
+        EvalCli::parse(&args(&all))
+    };
+    let host = |extra: &[&str]| {
+        let mut all = vec!["--task", "t", "--policy", "p.onnx"];
+        all.extend_from_slice(extra);
+        HostCli::parse(&args(&all))
+    };
+    assert_eq!(eval(&[]).unwrap().plan.exploration_hold, 1);
+    assert_eq!(host(&[]).unwrap().exploration_hold, 1);
+    let held = ["--exploration-hold", "5"];
+    assert_eq!(eval(&held).unwrap().plan.exploration_hold, 5);
+    assert_eq!(host(&held).unwrap().exploration_hold, 5);
+    for bad in ["0", "-2", "five"] {
+        let flag = ["--exploration-hold", bad];
+        let e = eval(&flag).err().unwrap();
+        assert!(e.contains("--exploration-hold"), "eval, {bad}: {e}");
+        let e = host(&flag).err().unwrap();
+        assert!(e.contains("--exploration-hold"), "host, {bad}: {e}");
+    }
+}
+
+#[test]
 fn an_evaluation_split_at_first_episode_covers_the_whole_ones_seeds() {
     use policy_host::eval::{EvalPlan, TableContext, eval_seeds, markdown};
     let whole = eval_seeds(0, 100);

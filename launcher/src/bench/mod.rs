@@ -116,6 +116,7 @@ fn run_stack(plan: &BenchPlan, logs: &Path) -> Result<StackRun, String> {
         task: plan.task.clone(),
         policy: plan.policy.clone(),
         policy_epsilon: policy_host::episode::chooser::SHIPPED_EPSILON,
+        policy_exploration_hold: 1,
         episodes: 1,
         first_seed: policy_host::eval::EVAL_SEED_BASE,
         particles: plan.particles,

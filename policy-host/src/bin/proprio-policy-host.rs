@@ -35,6 +35,7 @@ fn run(cli: HostCli) -> Result<(), String> {
         max_choices: cli.max_choices,
         output_dir: cli.output_dir.clone(),
         epsilon: cli.epsilon,
+        exploration_hold: cli.exploration_hold,
         seed: cli.seed,
     };
     let mut host = PolicyHost::new(policy, layout, ports, params);

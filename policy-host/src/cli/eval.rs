@@ -33,6 +33,9 @@ options:
   --seed N                   seed of the random method and of the policies' exploration [1]
   --epsilon X                the policies' exploration: a random controller with probability
                              X at each decision; 0 is greedy [0]
+  --exploration-hold N       keep each random controller for 1..=N decisions, drawn
+                             uniformly, so that a guarded approach (about 5 decisions) can
+                             finish [1: a new choice at each decision]
   --out FILE                 write the table here as well as to standard output; it is
                              rewritten after each method, so an interrupted run keeps the
                              methods it finished
@@ -72,6 +75,7 @@ impl EvalCli {
                 "--threads",
                 "--seed",
                 "--epsilon",
+                "--exploration-hold",
                 "--out",
                 "--trace",
                 "--measurement-sigma-deg",
@@ -101,6 +105,7 @@ impl EvalCli {
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,
             epsilon: flags.fraction("--epsilon", 0.0)?,
+            exploration_hold: flags.get("--exploration-hold", 1)?,
             measurement_sigma_deg: flags.optional_sigma_deg("--measurement-sigma-deg")?,
             filter: flags.filter_overrides()?,
         };
@@ -109,9 +114,15 @@ impl EvalCli {
         if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {
             return Err("--encoder-sigma-scale must be a positive number".into());
         }
-        if plan.episodes == 0 || plan.particles < 2 || plan.threads == 0 {
+        if plan.episodes == 0
+            || plan.particles < 2
+            || plan.threads == 0
+            || plan.exploration_hold == 0
+        {
             return Err(
-                "--episodes and --threads must be at least 1, --particles at least 2".into(),
+                "--episodes, --threads and --exploration-hold must be at least 1, --particles at \
+                 least 2"
+                    .into(),
             );
         }
         Ok(Self {

@@ -20,6 +20,8 @@ options:
   --output-dir DIR       folder for the inference-latency histogram [.]
   --epsilon X            exploration: a random controller with probability X at a decision,
                          as the shipped models were evaluated (policy-host/models/README.md) [0]
+  --exploration-hold N   keep each random controller for 1..=N decisions, drawn uniformly
+                         [1: a new choice at each decision]
   --seed N               seed of the exploration [1]";
 
 /// What the command line says.
@@ -39,6 +41,8 @@ pub struct HostCli {
     pub output_dir: PathBuf,
     /// Exploration ε.
     pub epsilon: f64,
+    /// Longest hold of a random controller (decisions).
+    pub exploration_hold: u32,
     /// Seed of the exploration.
     pub seed: u64,
 }
@@ -56,6 +60,7 @@ impl HostCli {
                 "--choices",
                 "--output-dir",
                 "--epsilon",
+                "--exploration-hold",
                 "--seed",
             ],
             USAGE,
@@ -70,6 +75,10 @@ impl HostCli {
             .to_string();
         shm_types::validate_prefix(&prefix).map_err(|e| format!("--prefix: {e}"))?;
         let epsilon: f64 = flags.fraction("--epsilon", 0.0)?;
+        let exploration_hold: u32 = flags.get("--exploration-hold", 1)?;
+        if exploration_hold == 0 {
+            return Err("--exploration-hold must be at least 1".into());
+        }
         Ok(Self {
             task: flags.required_path("--task")?,
             policy: flags.required_path("--policy")?,
@@ -78,6 +87,7 @@ impl HostCli {
             max_choices: flags.optional("--choices")?,
             output_dir: flags.get("--output-dir", PathBuf::from("."))?,
             epsilon,
+            exploration_hold,
             seed: flags.get("--seed", 1)?,
         })
     }

@@ -106,9 +106,8 @@ impl Hold {
 /// [`RandomChooser`]).
 pub struct GreedyChooser<'a, R: Rng> {
     network: &'a QNetwork,
-    epsilon: f64,
+    exploration: Exploration,
     rng: R,
-    hold: Hold,
 }
 
 impl<'a, R: Rng> GreedyChooser<'a, R> {
@@ -117,63 +116,61 @@ impl<'a, R: Rng> GreedyChooser<'a, R> {
     pub fn new(network: &'a QNetwork, epsilon: f64, hold_max: u32, rng: R) -> Self {
         Self {
             network,
-            epsilon,
+            exploration: Exploration::new(epsilon, hold_max),
             rng,
-            hold: Hold::new(hold_max),
         }
     }
 }
 
 impl<R: Rng> Chooser for GreedyChooser<'_, R> {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
-        if let Some(action) = self.hold.next() {
+        if let Some(action) = self.exploration.held() {
             return Ok(action);
         }
         let q = self.network.q_values_one(decision.features);
-        Ok(if explores(self.epsilon, &mut self.rng) {
-            self.hold.draw(q.len(), &mut self.rng)
-        } else {
-            argmax(&q)
-        })
+        Ok(self.exploration.fresh(&q, &mut self.rng))
     }
 }
 
 /// A deployed policy: tract on the exported model, greedy in its Q-values or, with an
-/// exploration ε, ε-greedy (see [`explore`]).
+/// exploration ε, ε-greedy (see [`Exploration`]).
 pub struct PolicyChooser {
     policy: Policy,
     q: Vec<f32>,
-    epsilon: f64,
+    exploration: Exploration,
     rng: ChaCha8Rng,
 }
 
 impl PolicyChooser {
     /// Chooses greedily with `policy`.
     pub fn new(policy: Policy) -> Self {
-        Self::with_exploration(policy, 0.0, ChaCha8Rng::seed_from_u64(0))
+        Self::with_exploration(policy, Exploration::greedy(), ChaCha8Rng::seed_from_u64(0))
     }
 
-    /// Chooses with `policy`, a random controller with probability `epsilon` drawn from `rng`.
-    pub fn with_exploration(policy: Policy, epsilon: f64, rng: ChaCha8Rng) -> Self {
+    /// Chooses with `policy`, exploring as `exploration` says with draws from `rng`.
+    pub fn with_exploration(policy: Policy, exploration: Exploration, rng: ChaCha8Rng) -> Self {
         let n = policy.metadata().n_controllers;
         Self {
             policy,
             q: vec![0.0; n],
-            epsilon,
+            exploration,
             rng,
         }
     }
 
-    /// Draws the exploration from `rng` from now on (a new episode's stream).
+    /// Draws the exploration from `rng` from now on (a new episode's stream), with no hold
+    /// running.
     pub fn reseed(&mut self, rng: ChaCha8Rng) {
         self.rng = rng;
+        self.exploration.drop_hold();
     }
 }
 
 impl Chooser for PolicyChooser {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
+        // The values are computed during a hold too, so that a trace shows them.
         self.policy.q_values(decision.features, &mut self.q)?;
-        Ok(explore(&self.q, self.epsilon, &mut self.rng))
+        Ok(self.exploration.choose(&self.q, &mut self.rng))
     }
 
     fn last_q_values(&self) -> Option<&[f32]> {
@@ -185,17 +182,65 @@ impl Chooser for PolicyChooser {
 /// and the main job's default.
 pub const SHIPPED_EPSILON: f64 = 0.1;
 
-/// The ε-greedy choice on `q`: with probability `epsilon` a uniformly random controller, else
-/// the argmax. ε = 0 is the greedy policy. A small ε is how DQN policies are commonly run
-/// (Mnih et al. 2015 evaluate with ε = 0.05), and here it is more than a convention: the
-/// compressed belief does not tell apart every state the filter's particles do, and a
-/// deterministic choice on such features can repeat one controller whose target is already
-/// reached until the episode times out, where a random action now and then moves on.
-pub fn explore(q: &[f32], epsilon: f64, rng: &mut impl Rng) -> usize {
-    if explores(epsilon, rng) {
-        return rng.random_range(0..q.len());
+/// ε-greedy choices on Q-values: with probability ε a uniformly random controller, else the
+/// argmax; ε = 0 is the greedy policy. A random controller is kept for a uniformly drawn
+/// 1..=H decisions (H = 1: a new choice at every decision, which draws exactly what plain
+/// ε-greedy draws).
+///
+/// A small ε is how DQN policies are commonly run (Mnih et al. 2015 evaluate with ε = 0.05),
+/// and here it is more than a convention: the compressed belief does not tell apart every state
+/// the filter's particles do, and a deterministic choice on such features can repeat one
+/// controller whose target is already reached until the episode times out, where a random
+/// action now and then moves on. A hold lets that action finish: a guarded approach takes about
+/// five decision periods (decision 0012), and a random controller chosen for one period only
+/// lifts the peg and is then abandoned.
+#[derive(Clone, Copy, Debug)]
+pub struct Exploration {
+    epsilon: f64,
+    hold: Hold,
+}
+
+impl Exploration {
+    /// Exploration with probability `epsilon`, each random controller kept for up to
+    /// `hold_max` decisions (0 counts as 1).
+    pub fn new(epsilon: f64, hold_max: u32) -> Self {
+        Self {
+            epsilon,
+            hold: Hold::new(hold_max),
+        }
     }
-    argmax(q)
+
+    /// No exploration: always the argmax.
+    pub fn greedy() -> Self {
+        Self::new(0.0, 1)
+    }
+
+    /// The choice on `q`: the held random controller while a hold runs, else ε-greedy.
+    pub fn choose(&mut self, q: &[f32], rng: &mut impl Rng) -> usize {
+        match self.held() {
+            Some(action) => action,
+            None => self.fresh(q, rng),
+        }
+    }
+
+    /// The held random controller, if a hold is running (this decision counts against it).
+    pub fn held(&mut self) -> Option<usize> {
+        self.hold.next()
+    }
+
+    /// A new ε-greedy choice on `q`, starting a hold if it explores.
+    pub fn fresh(&mut self, q: &[f32], rng: &mut impl Rng) -> usize {
+        if explores(self.epsilon, rng) {
+            self.hold.draw(q.len(), rng)
+        } else {
+            argmax(q)
+        }
+    }
+
+    /// Ends a running hold (a new episode).
+    pub fn drop_hold(&mut self) {
+        self.hold.left = 0;
+    }
 }
 
 /// Whether this decision explores: true with probability `epsilon`; draws nothing at ε = 0.
@@ -222,17 +267,66 @@ mod tests {
     fn exploration_picks_the_argmax_except_for_a_fraction_epsilon_of_decisions() {
         let q = [0.0, -1.0, 3.0, -2.0];
         let mut rng = ChaCha8Rng::seed_from_u64(5);
-        assert!((0..1000).all(|_| explore(&q, 0.0, &mut rng) == 2));
+        let mut greedy = Exploration::greedy();
+        assert!((0..1000).all(|_| greedy.choose(&q, &mut rng) == 2));
+        let mut some = Exploration::new(0.1, 1);
         let others = (0..10_000)
-            .filter(|_| explore(&q, 0.1, &mut rng) != 2)
+            .filter(|_| some.choose(&q, &mut rng) != 2)
             .count();
         // A random pick is another controller 3 times in 4: 7.5% expected.
         assert!((600..900).contains(&others), "{others} of 10,000");
+        let mut always = Exploration::new(1.0, 1);
         let mut seen = [0usize; 4];
         for _ in 0..4000 {
-            seen[explore(&q, 1.0, &mut rng)] += 1;
+            seen[always.choose(&q, &mut rng)] += 1;
         }
         assert!(seen.iter().all(|n| (800..1200).contains(n)), "{seen:?}");
+    }
+
+    #[test]
+    fn a_hold_of_one_draws_what_plain_epsilon_greedy_draws() {
+        let q = [0.0, -1.0, 3.0, -2.0];
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let plain: Vec<usize> = (0..2000)
+            .map(|_| {
+                if rng.random::<f64>() < 0.3 {
+                    rng.random_range(0..q.len())
+                } else {
+                    2
+                }
+            })
+            .collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut exploration = Exploration::new(0.3, 1);
+        let held: Vec<usize> = (0..2000)
+            .map(|_| exploration.choose(&q, &mut rng))
+            .collect();
+        assert_eq!(held, plain);
+    }
+
+    #[test]
+    fn a_held_exploration_keeps_its_random_controller_whatever_the_values() {
+        // ε = 0.2 with holds of 1..=6 (3.5 on average): a share 0.2·3.5/(0.2·3.5 + 0.8) ≈ 47%
+        // of the decisions is exploratory, against 20% without holds.
+        let q = [0.0, 5.0, 0.0, 0.0, 0.0];
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut exploration = Exploration::new(0.2, 6);
+        let chosen: Vec<usize> = (0..10_000)
+            .map(|_| exploration.choose(&q, &mut rng))
+            .collect();
+        let not_argmax = chosen.iter().filter(|&&a| a != 1).count();
+        // A random pick is another controller 4 times in 5: about 37% of the decisions.
+        assert!(
+            (3_300..4_100).contains(&not_argmax),
+            "{not_argmax} of 10,000"
+        );
+        let runs = chosen
+            .windows(2)
+            .filter(|w| w[0] != 1 && w[0] == w[1])
+            .count();
+        assert!(runs > 2_000, "{runs} repeats of a random controller");
+        exploration.drop_hold();
+        assert_eq!(exploration.held(), None);
     }
 
     fn decisions(chooser: &mut dyn Chooser, n: usize) -> Vec<usize> {
