@@ -34,8 +34,10 @@ latency summary, and checks that no shared memory is left behind. Run it from th
 root after `cargo build --release`.
 
 options:
-  --task FILE          task file [assets/tasks/peg-in-hole.toml]
-  --policy FILE        policy model [policy-host/models/peg-in-hole.onnx]
+  --task FILE          task file [assets/tasks/peg-in-hole-guarded.toml: PEG-IN-HOLE with
+                       guarded approaches; assets/tasks/peg-in-hole.toml is the paper's
+                       straight controllers, with policy-host/models/peg-in-hole.onnx]
+  --policy FILE        policy model [policy-host/models/peg-in-hole-guarded.onnx]
   --epsilon X          the policy's exploration, a random controller with probability X per
                        decision [0.1: how the shipped models are evaluated]
   --exploration-hold N keep each random controller for 1..=N decisions, drawn uniformly
@@ -51,6 +53,12 @@ options:
                        talking to a fake KUKA controller (with the simulated robot) over
                        loopback UDP; fake-fri runs one episode [sim]
   --fri-port N         the bridge's UDP port with fake-fri [30200]";
+
+/// The main job's and the benchmark's task: PEG-IN-HOLE with guarded approaches, which never
+/// push the hole part out of reach (docs/decisions/0012-guarded-approaches.md, "The default").
+pub const DEFAULT_TASK: &str = "assets/tasks/peg-in-hole-guarded.toml";
+/// The policy trained for [`DEFAULT_TASK`].
+pub const DEFAULT_POLICY: &str = "policy-host/models/peg-in-hole-guarded.onnx";
 
 /// What `proprio` was asked to do.
 #[derive(Clone, Debug)]
@@ -104,8 +112,8 @@ fn parse_bench(args: &[String]) -> Result<BenchPlan, String> {
         duration_s: flags.get("--duration", 45)?,
         load_threads: flags.get("--load", cores.saturating_sub(1))?,
         rt_core: flags.get("--rt-core", cores - 1)?,
-        task: PathBuf::from("assets/tasks/peg-in-hole.toml"),
-        policy: PathBuf::from("policy-host/models/peg-in-hole.onnx"),
+        task: PathBuf::from(DEFAULT_TASK),
+        policy: PathBuf::from(DEFAULT_POLICY),
         particles: flags.get("--particles", 150)?,
         fri_port: flags.get("--fri-port", 30200)?,
         output_dir: flags.get("--output-dir", PathBuf::from("target/proprio-bench"))?,
@@ -160,11 +168,8 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
         USAGE,
     )?;
     let plan = DemoPlan {
-        task: flags.get("--task", PathBuf::from("assets/tasks/peg-in-hole.toml"))?,
-        policy: flags.get(
-            "--policy",
-            PathBuf::from("policy-host/models/peg-in-hole.onnx"),
-        )?,
+        task: flags.get("--task", PathBuf::from(DEFAULT_TASK))?,
+        policy: flags.get("--policy", PathBuf::from(DEFAULT_POLICY))?,
         policy_epsilon: flags.get("--epsilon", policy_host::episode::chooser::SHIPPED_EPSILON)?,
         policy_exploration_hold: flags.get("--exploration-hold", 1)?,
         episodes: flags.get("--episodes", 3)?,

@@ -15,6 +15,21 @@ fn demo(extra: &[&str]) -> Result<launcher::demo::DemoPlan, String> {
 }
 
 #[test]
+fn the_main_job_plays_the_guarded_task_with_its_policy_by_default() {
+    let plan = demo(&[]).unwrap();
+    assert_eq!(plan.task, std::path::Path::new(launcher::cli::DEFAULT_TASK));
+    assert_eq!(
+        plan.policy,
+        std::path::Path::new(launcher::cli::DEFAULT_POLICY)
+    );
+    // The pair belongs together: the policy's metadata names the task it was trained for.
+    let repo = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let task = model::task::Task::load(&repo.join(&plan.task)).unwrap();
+    let policy = policy_host::process::load_for_task(&repo.join(&plan.policy), &task);
+    assert!(policy.is_ok(), "{:?}", policy.err());
+}
+
+#[test]
 fn the_main_job_holds_exploration_only_when_asked() {
     let plain = demo(&[]).unwrap();
     assert_eq!(plain.policy_exploration_hold, 1);

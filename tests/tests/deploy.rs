@@ -81,6 +81,8 @@ fn install_is_idempotent_and_keeps_an_edited_configuration() {
         "opt/proprio/share/assets/tasks/peg-in-hole.toml",
         "opt/proprio/share/assets/robots/iiwa7_r800.urdf",
         "opt/proprio/share/policy-host/models/peg-in-hole.onnx",
+        "opt/proprio/share/assets/tasks/peg-in-hole-guarded.toml",
+        "opt/proprio/share/policy-host/models/peg-in-hole-guarded.onnx",
         "etc/proprio/proprio.toml",
         "etc/systemd/system/proprio-sim.target",
     ] {
