@@ -39,7 +39,7 @@ case "$target" in
         hardware_unit=proprio-fri-bridge
         robot_unit=fake-kuka
         # The robot controller: the fake KUKA sends to the bridge's port once the bridge is up.
-        start_robot="sleep 2; systemd-run --unit=fake-kuka /opt/proprio/bin/proprio-fake-kuka --task /opt/proprio/share/assets/tasks/peg-in-hole.toml --active forever"
+        start_robot="sleep 2; systemd-run --unit=fake-kuka /opt/proprio/bin/proprio-fake-kuka --task /opt/proprio/share/assets/tasks/peg-in-hole-guarded.toml --active forever"
         stop_robot="systemctl stop fake-kuka" ;;
     *) echo "nspawn-smoke.sh: --target is sim or hardware" >&2; exit 2 ;;
 esac
