@@ -8,6 +8,11 @@ fn args(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
+/// `base` followed by `extra`, as a command line.
+fn args_then(base: &[&str], extra: &[&str]) -> Vec<String> {
+    args(&[base, extra].concat())
+}
+
 #[test]
 fn the_host_needs_a_task_and_a_policy_and_a_sane_period() {
     let ok = HostCli::parse(&args(&[
@@ -185,11 +190,7 @@ fn the_estimators_own_ranges_are_refused_naming_the_flag() {
 
 #[test]
 fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
-    let train = |extra: &[&str]| {
-        let mut all = vec!["--task", "t", "--out", "o"];
-        all.extend_from_slice(extra);
-        TrainCli::parse(&args(&all))
-    };
+    let train = |extra: &[&str]| TrainCli::parse(&args_then(&["--task", "t", "--out", "o"], extra));
     assert_eq!(train(&[]).unwrap().plan.exploration_hold, 1);
     let held = train(&["--exploration-hold", "8"]).unwrap();
     assert_eq!(held.plan.exploration_hold, 8);
@@ -201,16 +202,9 @@ fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
 
 #[test]
 fn the_evaluation_and_the_host_hold_exploration_as_training_does() {
-    let eval = |extra: &[&str]| {
-        let mut all = vec!["--task", "t", "--policy", "p.onnx"];
-        all.extend_from_slice(extra);
-        EvalCli::parse(&args(&all))
-    };
-    let host = |extra: &[&str]| {
-        let mut all = vec!["--task", "t", "--policy", "p.onnx"];
-        all.extend_from_slice(extra);
-        HostCli::parse(&args(&all))
-    };
+    let base = ["--task", "t", "--policy", "p.onnx"];
+    let eval = |extra: &[&str]| EvalCli::parse(&args_then(&base, extra));
+    let host = |extra: &[&str]| HostCli::parse(&args_then(&base, extra));
     assert_eq!(eval(&[]).unwrap().plan.exploration_hold, 1);
     assert_eq!(host(&[]).unwrap().exploration_hold, 1);
     let held = ["--exploration-hold", "5"];
