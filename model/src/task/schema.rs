@@ -160,6 +160,12 @@ pub struct TargetSpec {
     pub name: String,
     /// Desired TCP pose in the object frame.
     pub pose: PoseSpec,
+    /// A touch: the point beside the object, in the object frame, that the guarded approach
+    /// reaches first. Once the TCP is low beside it (within the transit's `capture_radius_m` of
+    /// the segment from it to the target, and no more than `lift_band_m` above it), the goal is
+    /// the target, so the last move is sideways, onto a face. Needs `[controllers.transit]`.
+    #[serde(default)]
+    pub approach_xyz_m: Option<[f64; 3]>,
 }
 
 /// A placement: position and roll-pitch-yaw (extrinsic x, y, z), like a URDF origin.

@@ -70,6 +70,13 @@ impl Task {
         for (i, target) in c.targets.iter().enumerate() {
             let field = format!("controllers.target[{i}].pose");
             self.pose(&field, &target.pose.xyz_m, &target.pose.rpy_rad)?;
+            if let Some(approach) = &target.approach_xyz_m {
+                let field = format!("controllers.target[{i}].approach_xyz_m");
+                self.all_finite(&field, approach)?;
+                if c.transit.is_none() {
+                    return Err(self.invalid(&field, "a [controllers.transit] to approach with"));
+                }
+            }
         }
         if let Some(transit) = &c.transit {
             self.validate_transit(transit)?;

@@ -4,17 +4,25 @@
 //! the object frame from the task file. Controller index a selects mode a / n and target a % n.
 //!
 //! With a `[controllers.transit]` in the task, each cycle's goal is a waypoint on a guarded
-//! approach to the target instead of the target itself (see [`waypoint`]).
+//! approach to the target instead of the target itself (see [`waypoint`]); a target with an
+//! approach point is a touch, reached sideways from that point (see [`touch_waypoint`]).
 
 use model::task::{ControllersSpec, TransitSpec};
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector2};
 use shm_types::{Belief, GmmComponent, MAX_CONTROLLERS, MAX_GMM_COMPONENTS};
 
 /// The task's targets, in the object frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TargetGrid {
-    targets: heapless::Vec<Isometry3<f64>, { MAX_CONTROLLERS / MAX_GMM_COMPONENTS }>,
+    targets: heapless::Vec<GridEntry, { MAX_CONTROLLERS / MAX_GMM_COMPONENTS }>,
     transit: Option<TransitSpec>,
+}
+
+/// One target of the grid, in the object frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct GridEntry {
+    pose: Isometry3<f64>,
+    approach: Option<Point3<f64>>,
 }
 
 /// A selected controller's target: its object mode and its pose in that mode's frame.
@@ -24,6 +32,8 @@ pub struct GridTarget {
     pub object: Isometry3<f64>,
     /// t_j, the TCP target in the object frame.
     pub in_object: Isometry3<f64>,
+    /// A touch's approach point in the object frame (the task's `approach_xyz_m`).
+    pub approach: Option<Point3<f64>>,
 }
 
 impl GridTarget {
@@ -60,6 +70,41 @@ pub fn waypoint(
     Isometry3::from_parts(Translation3::new(x, y, z), target.rotation)
 }
 
+/// The waypoint, in the object frame, for a TCP at `tcp` heading to a touch: `target` reached
+/// sideways from `approach`. Low beside the approach point, within the capture radius of the
+/// segment from it to the target and no more than the lift band above it, the goal is the
+/// target; anywhere else it is the guarded approach's waypoint to the approach point (with the
+/// target's orientation). A TCP that came to rest on the object's top, above the approach
+/// point, stays there: the touch then tells what a probe tells.
+pub fn touch_waypoint(
+    transit: &TransitSpec,
+    tcp: &Point3<f64>,
+    approach: &Point3<f64>,
+    target: &Isometry3<f64>,
+) -> Isometry3<f64> {
+    let goal = Point3::from(target.translation.vector);
+    let beside = tcp.z <= approach.z + transit.lift_band_m
+        && horizontal_distance_to_segment_m(tcp, approach, &goal) <= transit.capture_radius_m;
+    if beside {
+        return *target;
+    }
+    let approach_pose = Isometry3::from_parts(Translation3::from(approach.coords), target.rotation);
+    waypoint(transit, tcp, &approach_pose)
+}
+
+/// The horizontal (x, y) distance from `point` to the segment from `a` to `b`.
+fn horizontal_distance_to_segment_m(point: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
+    let p = Vector2::new(point.x - a.x, point.y - a.y);
+    let ab = Vector2::new(b.x - a.x, b.y - a.y);
+    let length2 = ab.norm_squared();
+    let along = if length2 > 0.0 {
+        (p.dot(&ab) / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - ab * along).norm()
+}
+
 /// Why a controller index does not name a controller of the current belief.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct OutOfRange {
@@ -74,8 +119,12 @@ impl TargetGrid {
     pub fn new(spec: &ControllersSpec) -> Result<Self, String> {
         let mut targets = heapless::Vec::new();
         for target in &spec.targets {
+            let entry = GridEntry {
+                pose: target.pose.isometry(),
+                approach: target.approach_xyz_m.map(Point3::from),
+            };
             targets
-                .push(target.pose.isometry())
+                .push(entry)
                 .map_err(|_| format!("at most {} targets per mode", targets.capacity()))?;
         }
         if targets.is_empty() {
@@ -108,9 +157,11 @@ impl TargetGrid {
                 n_controllers: n_controllers as u32,
             });
         }
+        let entry = self.targets[a % n];
         Ok(GridTarget {
             object: object_pose(&belief.components()[a / n]),
-            in_object: self.targets[a % n],
+            in_object: entry.pose,
+            approach: entry.approach,
         })
     }
 
@@ -123,7 +174,11 @@ impl TargetGrid {
                 let tcp = target
                     .object
                     .inverse_transform_point(&Point3::from(pose_world_tcp.translation.vector));
-                target.object * waypoint(transit, &tcp, &target.in_object)
+                let waypoint = match &target.approach {
+                    None => waypoint(transit, &tcp, &target.in_object),
+                    Some(approach) => touch_waypoint(transit, &tcp, approach, &target.in_object),
+                };
+                target.object * waypoint
             }
         }
     }
@@ -203,6 +258,68 @@ mod tests {
         assert_eq!(point.rotation, down);
     }
 
+    /// A touch of the +x face: 10 mm into the wall, from the probe 2.5 mm clear of it.
+    fn touch() -> (Point3<f64>, Isometry3<f64>) {
+        (Point3::new(0.0775, 0.0, 0.03), at(0.065, 0.0, 0.03))
+    }
+
+    #[test]
+    fn a_touch_from_afar_is_the_guarded_approach_to_its_approach_point() {
+        let (approach, target) = touch();
+        // Low on the other side: lift in place.
+        let point = touch_waypoint(
+            &TRANSIT,
+            &Point3::new(-0.0775, 0.0, 0.03),
+            &approach,
+            &target,
+        );
+        assert_eq!(position(&point), [-0.0775, 0.0, 0.09]);
+        // High: cross to above the approach point, not above the target.
+        let point = touch_waypoint(
+            &TRANSIT,
+            &Point3::new(-0.0775, 0.0, 0.09),
+            &approach,
+            &target,
+        );
+        assert_eq!(position(&point), [0.0775, 0.0, 0.09]);
+        // Above the approach point but high: descend onto it.
+        let point = touch_waypoint(
+            &TRANSIT,
+            &Point3::new(0.0775, 0.0, 0.07),
+            &approach,
+            &target,
+        );
+        assert_eq!(position(&point), [0.0775, 0.0, 0.03]);
+    }
+
+    #[test]
+    fn a_touch_low_beside_its_approach_point_moves_sideways_onto_the_target() {
+        let (approach, target) = touch();
+        for tcp in [
+            Point3::new(0.0775, 0.0, 0.035),
+            // Pressed against the face, 6 mm on, 3 mm off the line.
+            Point3::new(0.0715, 0.003, 0.03),
+        ] {
+            assert_eq!(touch_waypoint(&TRANSIT, &tcp, &approach, &target), target);
+        }
+        // Resting on the wall's top above the approach point: no sideways drag.
+        let point = touch_waypoint(
+            &TRANSIT,
+            &Point3::new(0.0775, 0.0, 0.05),
+            &approach,
+            &target,
+        );
+        assert_eq!(position(&point), [0.0775, 0.0, 0.03]);
+        // Low but 6 mm off the line: back to the approach point.
+        let point = touch_waypoint(
+            &TRANSIT,
+            &Point3::new(0.0715, 0.006, 0.03),
+            &approach,
+            &target,
+        );
+        assert_eq!(position(&point), [0.0775, 0.0, 0.03]);
+    }
+
     #[test]
     fn the_goal_is_the_waypoint_in_the_world() {
         let spec = ControllersSpec {
@@ -213,6 +330,7 @@ mod tests {
                     xyz_m: [0.0775, 0.0, 0.03],
                     rpy_rad: [0.0, 0.0, 0.0],
                 },
+                approach_xyz_m: None,
             }],
             transit: Some(TransitSpec {
                 height_m: 0.09,
@@ -227,6 +345,7 @@ mod tests {
         let target = GridTarget {
             object,
             in_object: at(0.0775, 0.0, 0.03),
+            approach: None,
         };
         // The TCP at the object's -x probe, low: lift in place, in world coordinates.
         let tcp_world = object * at(-0.0775, 0.0, 0.03);
