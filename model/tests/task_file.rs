@@ -151,6 +151,26 @@ fn transit_values_name_field_and_expectation() {
 }
 
 #[test]
+fn a_touch_needs_a_finite_approach_and_a_transit() {
+    let shipped = shipped("peg-in-hole-touch.toml");
+    let from = "approach_xyz_m = [0.0775, 0.0, 0.03]";
+    assert!(shipped.contains(from));
+    let err = error_of(&shipped.replacen(from, "approach_xyz_m = [inf, 0.0, 0.03]", 1));
+    assert!(
+        err.contains("controllers.target[2].approach_xyz_m") && err.contains("finite"),
+        "{err}"
+    );
+    let transit = "[controllers.transit]\nheight_m = 0.08\ncapture_radius_m = 0.004\nfunnel_slope = 0.1\nlift_band_m = 0.01\n";
+    assert!(shipped.contains(transit));
+    let err = error_of(&shipped.replacen(transit, "", 1));
+    assert!(
+        err.contains("controllers.target[2].approach_xyz_m")
+            && err.contains("a [controllers.transit] to approach with"),
+        "{err}"
+    );
+}
+
+#[test]
 fn robot_dependent_fields_are_checked_against_the_urdf() {
     let base = shipped("cube-on-table.toml");
     let short = base.replace(

@@ -218,3 +218,49 @@ fn the_trace_keeps_each_decisions_q_values() {
     let episode = runner.run(0, &mut random).unwrap();
     assert!(episode.trace.iter().all(|t| t.q_values.is_empty()));
 }
+
+/// The TCP's position in the frame of the object's true planar pose (m).
+fn tcp_in_object_m(trace: &policy_host::episode::DecisionTrace) -> [f64; 2] {
+    let o = &trace.object_true;
+    let (dx, dy) = (trace.tcp_m[0] - o.xyz_m[0], trace.tcp_m[1] - o.xyz_m[1]);
+    let (sin, cos) = o.yaw_rad.sin_cos();
+    [cos * dx + sin * dy, -sin * dx + cos * dy]
+}
+
+#[test]
+fn with_the_pose_known_a_touch_stops_the_peg_at_the_face() {
+    // peg-in-hole-touch.toml: 0 above, 1 insert, 2..=5 touch +x, -x, +y, -y. A touch descends
+    // where the probe of peg-in-hole-guarded.toml does (2.5 mm clear of the face: the TCP, the
+    // peg's centre, 77.5 mm out), then presses towards 65 mm; the +x and -y faces are 55 mm
+    // out, so the peg stops against them near 75 mm, and the part stays put.
+    let touch_task = task("peg-in-hole-touch.toml");
+    let probe_task = task("peg-in-hole-guarded.toml");
+    let mut touching = EpisodeRunner::new(&touch_task, settings(Observability::Full, 1)).unwrap();
+    let mut probing = EpisodeRunner::new(&probe_task, settings(Observability::Full, 1)).unwrap();
+    assert_eq!(touching.n_controllers(), 6);
+    // (touch, the guarded task's probe of the same face, axis, sign)
+    for (touch, probe, axis, sign) in [(2, 3, 0, 1.0), (5, 9, 1, -1.0)] {
+        let seed = touch as u64;
+        let end_of_move = |runner: &mut EpisodeRunner, action| {
+            let mut script = Script(vec![action; 12], 0);
+            let episode = runner.run(seed, &mut script).unwrap();
+            let [x, y] = tcp_in_object_m(&episode.trace[11]);
+            let (along, across) = if axis == 0 { (x, y) } else { (y, x) };
+            (
+                sign * along,
+                across,
+                episode.trace[11].tcp_m[2],
+                pushed_m(&episode),
+            )
+        };
+        let (touched, across, height_m, pushed) = end_of_move(&mut touching, touch);
+        let (probed, ..) = end_of_move(&mut probing, probe);
+        assert!(
+            (0.073..0.0765).contains(&touched) && probed > touched + 0.0015,
+            "touch {touch}: TCP {touched} m out, the probe's {probed} m"
+        );
+        assert!(across.abs() < 0.005, "touch {touch}: {across} m across");
+        assert!(height_m < 0.045, "beside the wall, below its top");
+        assert!(pushed < 0.002, "pushed {pushed} m");
+    }
+}
