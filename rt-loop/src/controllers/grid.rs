@@ -263,33 +263,25 @@ mod tests {
         (Point3::new(0.0775, 0.0, 0.03), at(0.065, 0.0, 0.03))
     }
 
+    /// The position of the touch's goal for a TCP at `tcp`.
+    fn touch_goal(tcp: [f64; 3]) -> [f64; 3] {
+        let (approach, target) = touch();
+        position(&touch_waypoint(
+            &TRANSIT,
+            &Point3::from(tcp),
+            &approach,
+            &target,
+        ))
+    }
+
     #[test]
     fn a_touch_from_afar_is_the_guarded_approach_to_its_approach_point() {
-        let (approach, target) = touch();
         // Low on the other side: lift in place.
-        let point = touch_waypoint(
-            &TRANSIT,
-            &Point3::new(-0.0775, 0.0, 0.03),
-            &approach,
-            &target,
-        );
-        assert_eq!(position(&point), [-0.0775, 0.0, 0.09]);
+        assert_eq!(touch_goal([-0.0775, 0.0, 0.03]), [-0.0775, 0.0, 0.09]);
         // High: cross to above the approach point, not above the target.
-        let point = touch_waypoint(
-            &TRANSIT,
-            &Point3::new(-0.0775, 0.0, 0.09),
-            &approach,
-            &target,
-        );
-        assert_eq!(position(&point), [0.0775, 0.0, 0.09]);
+        assert_eq!(touch_goal([-0.0775, 0.0, 0.09]), [0.0775, 0.0, 0.09]);
         // Above the approach point but high: descend onto it.
-        let point = touch_waypoint(
-            &TRANSIT,
-            &Point3::new(0.0775, 0.0, 0.07),
-            &approach,
-            &target,
-        );
-        assert_eq!(position(&point), [0.0775, 0.0, 0.03]);
+        assert_eq!(touch_goal([0.0775, 0.0, 0.07]), [0.0775, 0.0, 0.03]);
     }
 
     #[test]
@@ -303,21 +295,9 @@ mod tests {
             assert_eq!(touch_waypoint(&TRANSIT, &tcp, &approach, &target), target);
         }
         // Resting on the wall's top above the approach point: no sideways drag.
-        let point = touch_waypoint(
-            &TRANSIT,
-            &Point3::new(0.0775, 0.0, 0.05),
-            &approach,
-            &target,
-        );
-        assert_eq!(position(&point), [0.0775, 0.0, 0.03]);
+        assert_eq!(touch_goal([0.0775, 0.0, 0.05]), [0.0775, 0.0, 0.03]);
         // Low but 6 mm off the line: back to the approach point.
-        let point = touch_waypoint(
-            &TRANSIT,
-            &Point3::new(0.0715, 0.006, 0.03),
-            &approach,
-            &target,
-        );
-        assert_eq!(position(&point), [0.0775, 0.0, 0.03]);
+        assert_eq!(touch_goal([0.0715, 0.006, 0.03]), [0.0775, 0.0, 0.03]);
     }
 
     #[test]
