@@ -42,6 +42,8 @@ options:
                        decision [0.1: how the shipped models are evaluated]
   --exploration-hold N keep each random controller for 1..=N decisions, drawn uniformly
                        (for the guarded task's controllers, which take several) [1]
+  --switch-margin Q    keep the controller chosen before unless another's Q-value is higher
+                       by Q (decisions saved) [0: the argmax]
   --episodes N         episodes [3]
   --seed N             seed of the first episode; the others follow [10000000]
   --particles N        the estimator's particles [150: what keeps up beside rt-loop and the
@@ -157,6 +159,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
             "--policy",
             "--epsilon",
             "--exploration-hold",
+            "--switch-margin",
             "--episodes",
             "--seed",
             "--particles",
@@ -172,6 +175,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
         policy: flags.get("--policy", PathBuf::from(DEFAULT_POLICY))?,
         policy_epsilon: flags.get("--epsilon", policy_host::episode::chooser::SHIPPED_EPSILON)?,
         policy_exploration_hold: flags.get("--exploration-hold", 1)?,
+        policy_switch_margin: flags.switch_margin()?,
         episodes: flags.get("--episodes", 3)?,
         first_seed: flags.get("--seed", policy_host::eval::EVAL_SEED_BASE)?,
         particles: flags.get("--particles", 150)?,

@@ -50,6 +50,8 @@ pub struct DemoPlan {
     pub policy_epsilon: f64,
     /// Longest hold of the policy's random controllers, in decisions (1: no hold).
     pub policy_exploration_hold: u32,
+    /// Hysteresis of the policy's greedy choice, in Q-value units (0: the plain argmax).
+    pub policy_switch_margin: f32,
     /// Episodes to run.
     pub episodes: usize,
     /// Seed of the first episode; the others follow.
@@ -139,6 +141,7 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
     let policy = plan.policy.to_string_lossy().to_string();
     let epsilon = plan.policy_epsilon.to_string();
     let hold = plan.policy_exploration_hold.to_string();
+    let margin = plan.policy_switch_margin.to_string();
     let common = ["--task", task.as_str(), "--prefix", prefix];
     let (bind, histogram) = match plan.hardware {
         Hardware::Sim => (String::new(), String::new()),
@@ -183,6 +186,8 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
                 &epsilon,
                 "--exploration-hold",
                 &hold,
+                "--switch-margin",
+                &margin,
                 "--output-dir",
                 &out,
             ],

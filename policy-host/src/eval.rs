@@ -104,6 +104,9 @@ pub struct EvalPlan {
     pub epsilon: f64,
     /// Each exploring choice is kept for up to this many decisions (1: a new choice at each).
     pub exploration_hold: u32,
+    /// The greedy choice keeps the last controller unless another's Q-value is higher by this
+    /// much (0: the plain argmax).
+    pub switch_margin: f32,
     /// The simulated encoders' noise (deg), if not the task's encoder sigma.
     pub measurement_sigma_deg: Option<f64>,
     /// What the estimator changes of its defaults.
@@ -175,6 +178,7 @@ pub fn evaluate(
                 metadata: &expected,
                 epsilon: plan.epsilon,
                 hold_max: plan.exploration_hold,
+                switch_margin: plan.switch_margin,
                 seed: plan.seed,
             },
             Some(policy.clone()),
@@ -249,6 +253,14 @@ fn hold_phrase(hold_max: u32) -> String {
     }
 }
 
+fn margin_phrase(switch_margin: f32) -> String {
+    if switch_margin > 0.0 {
+        format!(", keeping the controller before unless another is better by {switch_margin} in Q")
+    } else {
+        String::new()
+    }
+}
+
 /// The results as Markdown, in the layout of the paper's Tables I and II.
 pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
@@ -256,7 +268,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles ({} solver substeps in \
          the filter's worlds with the arm, {} in the simulated truth; roughening {}{}), {} worker \
          threads.\n\
-         Policies choose ε-greedily with ε = {}{}; cost: mean time to goal of the successful \
+         Policies choose ε-greedily with ε = {}{}{}; cost: mean time to goal of the successful \
          episodes.\n\n\
          | method | success | cost (s) | timeout | load limit | object lost | wall time (s) | policy |\n\
          |---|---|---|---|---|---|---|---|\n",
@@ -277,6 +289,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         plan.threads,
         plan.epsilon,
         hold_phrase(plan.exploration_hold),
+        margin_phrase(plan.switch_margin),
     );
     for r in results {
         let cost = r.mean_cost_s.map_or("–".to_string(), |c| format!("{c:.1}"));

@@ -91,6 +91,9 @@ pub struct HostParams {
     pub epsilon: f64,
     /// Each random controller is kept for up to this many decisions (1: a new choice at each).
     pub exploration_hold: u32,
+    /// The greedy choice keeps the controller before unless another's Q-value is higher by this
+    /// much (0: the plain argmax; see [`Exploration::with_switch_margin`]).
+    pub switch_margin: f32,
     /// Seed of the exploration.
     pub seed: u64,
 }
@@ -142,7 +145,8 @@ impl PolicyHost {
     ) -> Self {
         let n_controllers = policy.metadata().n_controllers;
         let seed = params.seed;
-        let exploration = Exploration::new(params.epsilon, params.exploration_hold);
+        let exploration = Exploration::new(params.epsilon, params.exploration_hold)
+            .with_switch_margin(params.switch_margin);
         Self {
             features: vec![0.0; layout.belief_len()],
             q: vec![0.0; n_controllers],

@@ -46,6 +46,8 @@ pub enum ChooserSpec<'a> {
         epsilon: f64,
         /// Each exploring controller is kept for up to this many decisions.
         hold_max: u32,
+        /// The greedy choice's hysteresis (Q-value units, 0: the plain argmax).
+        switch_margin: f32,
         /// Seed of the exploration; `seed` mixes into each episode's stream.
         seed: u64,
     },
@@ -123,10 +125,11 @@ fn work(
             metadata,
             epsilon,
             hold_max,
+            switch_margin,
             seed,
         } => Some(PolicyChooser::with_exploration(
             Policy::load(path, metadata)?,
-            Exploration::new(epsilon, hold_max),
+            Exploration::new(epsilon, hold_max).with_switch_margin(switch_margin),
             ChaCha8Rng::seed_from_u64(seed),
         )),
         _ => None,

@@ -220,6 +220,25 @@ fn the_evaluation_and_the_host_hold_exploration_as_training_does() {
 }
 
 #[test]
+fn the_switch_margin_defaults_to_the_argmax_and_refuses_what_is_not_a_margin() {
+    let base = ["--task", "t", "--policy", "p.onnx"];
+    let eval = |extra: &[&str]| EvalCli::parse(&args_then(&base, extra));
+    let host = |extra: &[&str]| HostCli::parse(&args_then(&base, extra));
+    assert_eq!(eval(&[]).unwrap().plan.switch_margin, 0.0);
+    assert_eq!(host(&[]).unwrap().switch_margin, 0.0);
+    let margin = ["--switch-margin", "0.5"];
+    assert_eq!(eval(&margin).unwrap().plan.switch_margin, 0.5);
+    assert_eq!(host(&margin).unwrap().switch_margin, 0.5);
+    for bad in ["-0.1", "nan", "inf", "half"] {
+        let flag = ["--switch-margin", bad];
+        let e = eval(&flag).err().unwrap();
+        assert!(e.starts_with("--switch-margin"), "eval, {bad}: {e}");
+        let e = host(&flag).err().unwrap();
+        assert!(e.starts_with("--switch-margin"), "host, {bad}: {e}");
+    }
+}
+
+#[test]
 fn an_evaluation_split_at_first_episode_covers_the_whole_ones_seeds() {
     use policy_host::eval::{EvalPlan, TableContext, eval_seeds, markdown};
     let whole = eval_seeds(0, 100);

@@ -36,6 +36,7 @@ fn run(cli: HostCli) -> Result<(), String> {
         output_dir: cli.output_dir.clone(),
         epsilon: cli.epsilon,
         exploration_hold: cli.exploration_hold,
+        switch_margin: cli.switch_margin,
         seed: cli.seed,
     };
     let mut host = PolicyHost::new(policy, layout, ports, params);

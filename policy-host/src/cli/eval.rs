@@ -36,6 +36,9 @@ options:
   --exploration-hold N       keep each random controller for 1..=N decisions, drawn
                              uniformly, so that a guarded approach (about 5 decisions) can
                              finish [1: a new choice at each decision]
+  --switch-margin Q          keep the controller chosen before unless another's Q-value is
+                             higher by Q, i.e. saves Q decisions: hysteresis, so that a move
+                             is not abandoned for a tenth of a decision [0: the argmax]
   --out FILE                 write the table here as well as to standard output; it is
                              rewritten after each method, so an interrupted run keeps the
                              methods it finished
@@ -76,6 +79,7 @@ impl EvalCli {
                 "--seed",
                 "--epsilon",
                 "--exploration-hold",
+                "--switch-margin",
                 "--out",
                 "--trace",
                 "--measurement-sigma-deg",
@@ -106,6 +110,7 @@ impl EvalCli {
             seed: flags.get("--seed", 1)?,
             epsilon: flags.fraction("--epsilon", 0.0)?,
             exploration_hold: flags.get("--exploration-hold", 1)?,
+            switch_margin: flags.switch_margin()?,
             measurement_sigma_deg: flags.optional_sigma_deg("--measurement-sigma-deg")?,
             filter: flags.filter_overrides()?,
         };

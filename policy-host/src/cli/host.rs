@@ -22,6 +22,8 @@ options:
                          as the shipped models were evaluated (policy-host/models/README.md) [0]
   --exploration-hold N   keep each random controller for 1..=N decisions, drawn uniformly
                          [1: a new choice at each decision]
+  --switch-margin Q      keep the controller chosen before unless another's Q-value is higher
+                         by Q (decisions saved) [0: the argmax]
   --seed N               seed of the exploration [1]";
 
 /// What the command line says.
@@ -43,6 +45,8 @@ pub struct HostCli {
     pub epsilon: f64,
     /// Longest hold of a random controller (decisions).
     pub exploration_hold: u32,
+    /// Hysteresis of the greedy choice (Q-value units).
+    pub switch_margin: f32,
     /// Seed of the exploration.
     pub seed: u64,
 }
@@ -61,6 +65,7 @@ impl HostCli {
                 "--output-dir",
                 "--epsilon",
                 "--exploration-hold",
+                "--switch-margin",
                 "--seed",
             ],
             USAGE,
@@ -79,6 +84,7 @@ impl HostCli {
         if exploration_hold == 0 {
             return Err("--exploration-hold must be at least 1".into());
         }
+        let switch_margin = flags.switch_margin()?;
         Ok(Self {
             task: flags.required_path("--task")?,
             policy: flags.required_path("--policy")?,
@@ -88,6 +94,7 @@ impl HostCli {
             output_dir: flags.get("--output-dir", PathBuf::from("."))?,
             epsilon,
             exploration_hold,
+            switch_margin,
             seed: flags.get("--seed", 1)?,
         })
     }

@@ -123,6 +123,18 @@ impl Flags {
         })
     }
 
+    /// `--switch-margin`: the greedy choice's hysteresis in Q-value units, finite and not
+    /// negative [0: the plain argmax].
+    pub fn switch_margin(&self) -> Result<f32, String> {
+        let margin: f32 = self.get("--switch-margin", 0.0)?;
+        if !(margin.is_finite() && margin >= 0.0) {
+            return Err(format!(
+                "--switch-margin: {margin} must be a finite number, 0 or more"
+            ));
+        }
+        Ok(margin)
+    }
+
     /// A path that must be given.
     pub fn required_path(&self, flag: &str) -> Result<PathBuf, String> {
         self.text(flag)

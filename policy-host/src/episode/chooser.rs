@@ -194,10 +194,17 @@ pub const SHIPPED_EPSILON: f64 = 0.1;
 /// action now and then moves on. A hold lets that action finish: a guarded approach takes about
 /// five decision periods (decision 0012), and a random controller chosen for one period only
 /// lifts the peg and is then abandoned.
+///
+/// A switch margin m > 0 adds hysteresis to the greedy choice: the controller chosen at the
+/// decision before is kept unless another's value exceeds its own by at least m. With the
+/// paper's reward of −1 per decision a Q-value counts decisions to go, so m is the number of
+/// decisions a switch must be expected to save; m = 0 is the plain argmax.
 #[derive(Clone, Copy, Debug)]
 pub struct Exploration {
     epsilon: f64,
     hold: Hold,
+    switch_margin: f32,
+    last: Option<usize>,
 }
 
 impl Exploration {
@@ -207,7 +214,20 @@ impl Exploration {
         Self {
             epsilon,
             hold: Hold::new(hold_max),
+            switch_margin: 0.0,
+            last: None,
         }
+    }
+
+    /// The same exploration with a greedy choice that keeps the last controller unless another
+    /// is better by `margin` (non-finite or negative margins count as 0).
+    pub fn with_switch_margin(mut self, margin: f32) -> Self {
+        self.switch_margin = if margin.is_finite() {
+            margin.max(0.0)
+        } else {
+            0.0
+        };
+        self
     }
 
     /// No exploration: always the argmax.
@@ -217,35 +237,58 @@ impl Exploration {
 
     /// The choice on `q`: the held random controller while a hold runs, else ε-greedy.
     pub fn choose(&mut self, q: &[f32], rng: &mut impl Rng) -> usize {
-        match self.held() {
+        let action = match self.hold.next() {
             Some(action) => action,
             None => self.fresh(q, rng),
-        }
+        };
+        self.last = Some(action);
+        action
     }
 
     /// The held random controller, if a hold is running (this decision counts against it).
     pub fn held(&mut self) -> Option<usize> {
-        self.hold.next()
+        let action = self.hold.next();
+        if action.is_some() {
+            self.last = action;
+        }
+        action
     }
 
     /// A new ε-greedy choice on `q`, starting a hold if it explores.
     pub fn fresh(&mut self, q: &[f32], rng: &mut impl Rng) -> usize {
-        if explores(self.epsilon, rng) {
+        let action = if explores(self.epsilon, rng) {
             self.hold.draw(q.len(), rng)
         } else {
-            argmax(q)
-        }
+            sticky_argmax(q, self.last, self.switch_margin)
+        };
+        self.last = Some(action);
+        action
     }
 
-    /// Ends a running hold (a new episode).
+    /// Ends a running hold and forgets the last choice (a new episode).
     pub fn drop_hold(&mut self) {
         self.hold.left = 0;
+        self.last = None;
     }
 }
 
 /// Whether this decision explores: true with probability `epsilon`; draws nothing at ε = 0.
 fn explores(epsilon: f64, rng: &mut impl Rng) -> bool {
     epsilon > 0.0 && rng.random::<f64>() < epsilon
+}
+
+/// The argmax of `values`, unless `last` is a valid index whose value is within `margin` of the
+/// largest: then `last`. With `margin` = 0 it is [`argmax`].
+fn sticky_argmax(values: &[f32], last: Option<usize>, margin: f32) -> usize {
+    let best = argmax(values);
+    match last {
+        Some(kept)
+            if margin > 0.0 && kept < values.len() && values[best] - values[kept] < margin =>
+        {
+            kept
+        }
+        _ => best,
+    }
 }
 
 /// The index of the largest value (the first of equals).
@@ -327,6 +370,59 @@ mod tests {
         assert!(runs > 2_000, "{runs} repeats of a random controller");
         exploration.drop_hold();
         assert_eq!(exploration.held(), None);
+    }
+
+    #[test]
+    fn a_switch_margin_keeps_the_last_controller_until_another_is_better_by_the_margin() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut sticky = Exploration::greedy().with_switch_margin(0.5);
+        assert_eq!(sticky.choose(&[0.0, -1.0, -2.0], &mut rng), 0);
+        // Controller 1 better by 0.4: kept on 0; by 0.6: switched.
+        assert_eq!(sticky.choose(&[0.0, 0.4, -2.0], &mut rng), 0);
+        assert_eq!(sticky.choose(&[0.0, 0.6, -2.0], &mut rng), 1);
+        // And now 1 is the one kept.
+        assert_eq!(sticky.choose(&[0.3, 0.0, -2.0], &mut rng), 1);
+        // A new episode forgets it: the plain argmax.
+        sticky.drop_hold();
+        assert_eq!(sticky.choose(&[0.3, 0.0, -2.0], &mut rng), 0);
+        // A last controller beyond the values' length is ignored, not indexed.
+        let mut wide = Exploration::greedy().with_switch_margin(0.5);
+        assert_eq!(wide.choose(&[0.0, 0.0, 0.0, 1.0], &mut rng), 3);
+        assert_eq!(wide.choose(&[0.0, 1.0], &mut rng), 1);
+        // Negative and non-finite margins are the plain argmax.
+        for margin in [-1.0, f32::NAN, f32::INFINITY] {
+            let mut plain = Exploration::greedy().with_switch_margin(margin);
+            assert_eq!(plain.choose(&[0.0, -1.0], &mut rng), 0);
+            assert_eq!(plain.choose(&[0.0, 0.1], &mut rng), 1, "margin {margin}");
+        }
+    }
+
+    #[test]
+    fn a_zero_switch_margin_draws_and_chooses_what_plain_epsilon_greedy_does() {
+        let values: Vec<[f32; 3]> = (0..500)
+            .map(|i| [(i % 7) as f32 * 0.1, (i % 5) as f32 * 0.13, 0.3])
+            .collect();
+        let run = |exploration: &mut Exploration| {
+            let mut rng = ChaCha8Rng::seed_from_u64(4);
+            values
+                .iter()
+                .map(|q| exploration.choose(q, &mut rng))
+                .collect::<Vec<_>>()
+        };
+        let plain = run(&mut Exploration::new(0.2, 3));
+        assert_eq!(
+            run(&mut Exploration::new(0.2, 3).with_switch_margin(0.0)),
+            plain
+        );
+        // A margin makes the greedy choices switch less often.
+        let sticky = run(&mut Exploration::new(0.2, 3).with_switch_margin(0.2));
+        let switches = |c: &[usize]| c.windows(2).filter(|w| w[0] != w[1]).count();
+        assert!(
+            switches(&sticky) < switches(&plain),
+            "{} against {}",
+            switches(&sticky),
+            switches(&plain)
+        );
     }
 
     fn decisions(chooser: &mut dyn Chooser, n: usize) -> Vec<usize> {
