@@ -41,3 +41,14 @@ fn the_main_job_holds_exploration_only_when_asked() {
         assert!(e.contains("--exploration-hold"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn the_main_job_chooses_by_the_plain_argmax_unless_given_a_switch_margin() {
+    assert_eq!(demo(&[]).unwrap().policy_switch_margin, 0.0);
+    let sticky = demo(&["--switch-margin", "0.5"]).unwrap();
+    assert_eq!(sticky.policy_switch_margin, 0.5);
+    for bad in ["-1", "nan", "some"] {
+        let e = demo(&["--switch-margin", bad]).unwrap_err();
+        assert!(e.starts_with("--switch-margin"), "{bad}: {e}");
+    }
+}
