@@ -200,11 +200,21 @@ fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
     assert!(e.contains("--exploration-hold"), "{e}");
 }
 
+/// A task and a policy, then `extra`: what the evaluation and the host both need.
+fn with_a_policy(extra: &[&str]) -> Vec<String> {
+    args_then(&["--task", "t", "--policy", "p.onnx"], extra)
+}
+
+fn eval(extra: &[&str]) -> Result<EvalCli, String> {
+    EvalCli::parse(&with_a_policy(extra))
+}
+
+fn host(extra: &[&str]) -> Result<HostCli, String> {
+    HostCli::parse(&with_a_policy(extra))
+}
+
 #[test]
 fn the_evaluation_and_the_host_hold_exploration_as_training_does() {
-    let base = ["--task", "t", "--policy", "p.onnx"];
-    let eval = |extra: &[&str]| EvalCli::parse(&args_then(&base, extra));
-    let host = |extra: &[&str]| HostCli::parse(&args_then(&base, extra));
     assert_eq!(eval(&[]).unwrap().plan.exploration_hold, 1);
     assert_eq!(host(&[]).unwrap().exploration_hold, 1);
     let held = ["--exploration-hold", "5"];
@@ -221,9 +231,6 @@ fn the_evaluation_and_the_host_hold_exploration_as_training_does() {
 
 #[test]
 fn the_switch_margin_defaults_to_the_argmax_and_refuses_what_is_not_a_margin() {
-    let base = ["--task", "t", "--policy", "p.onnx"];
-    let eval = |extra: &[&str]| EvalCli::parse(&args_then(&base, extra));
-    let host = |extra: &[&str]| HostCli::parse(&args_then(&base, extra));
     assert_eq!(eval(&[]).unwrap().plan.switch_margin, 0.0);
     assert_eq!(host(&[]).unwrap().switch_margin, 0.0);
     let margin = ["--switch-margin", "0.5"];

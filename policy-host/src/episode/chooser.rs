@@ -237,12 +237,10 @@ impl Exploration {
 
     /// The choice on `q`: the held random controller while a hold runs, else ε-greedy.
     pub fn choose(&mut self, q: &[f32], rng: &mut impl Rng) -> usize {
-        let action = match self.hold.next() {
+        match self.held() {
             Some(action) => action,
             None => self.fresh(q, rng),
-        };
-        self.last = Some(action);
-        action
+        }
     }
 
     /// The held random controller, if a hold is running (this decision counts against it).
