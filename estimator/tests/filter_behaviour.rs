@@ -104,6 +104,71 @@ fn worker_threads_keep_the_same_seed_bit_for_bit() {
     assert_eq!(belief_trace(9, 2), belief_trace(9, 2));
 }
 
+/// Squared distance of each particle's joints from a record's measured joints (rad²).
+fn joint_distances_rad2(filter: &ParticleFilter, record: &StepRecord) -> Vec<f64> {
+    let z = record.state.q();
+    filter
+        .particles()
+        .iter()
+        .map(|p| {
+            z.iter()
+                .zip(p.state.q_rad.iter())
+                .map(|(a, b)| (a - b).powi(2))
+                .sum()
+        })
+        .collect()
+}
+
+/// A record the process only catches up through still weighs the particles: each log-weight
+/// falls by the same multiple of the particle's squared joint distance from its measurement,
+/// as in a full step.
+#[test]
+fn records_caught_up_through_are_weighed_by_their_measurement() {
+    let mut run = TouchRun::new(21);
+    let config = EstimatorConfig {
+        particles: 60,
+        ..EstimatorConfig::default()
+    };
+    let mut filter = ParticleFilter::new(&run.task, config).unwrap();
+    let setpoints: Vec<_> = run.setpoints.clone();
+    for pair in setpoints.chunks_exact(2) {
+        let record = run.record(&pair[0]);
+        filter.step(&record).unwrap();
+        run.advance(&pair[0]);
+        let behind = run.record(&pair[1]);
+        let before: Vec<f64> = filter.particles().iter().map(|p| p.log_weight).collect();
+        filter.propagate_only(&behind).unwrap();
+        run.advance(&pair[1]);
+        let d2 = joint_distances_rad2(&filter, &behind);
+        let (near, far) = d2.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), d| {
+            (lo.min(*d), hi.max(*d))
+        });
+        if far - near < 1e-6 {
+            continue; // every arm still the shared one: the weights cannot differ yet
+        }
+        let ratios: Vec<f64> = filter
+            .particles()
+            .iter()
+            .zip(&before)
+            .zip(&d2)
+            .map(|((p, b), d)| (p.log_weight - b) / d)
+            .collect();
+        assert!(
+            ratios.iter().all(|r| *r < 0.0),
+            "every particle lost weight: {ratios:?}"
+        );
+        for r in &ratios {
+            assert!(
+                (r / ratios[0] - 1.0).abs() < 1e-9,
+                "one factor for all: {r} against {}",
+                ratios[0]
+            );
+        }
+        return;
+    }
+    panic!("the script never separated the particles' arms");
+}
+
 #[test]
 fn bad_records_are_refused_and_counted() {
     let mut run = TouchRun::new(4);
