@@ -216,7 +216,7 @@ impl ParticleFilter {
     /// weights multiply until the next [`Self::step`] normalises them, so a contact that one of
     /// these records saw still counts. A degenerate likelihood is tempered as in a step; its
     /// re-seeding waits for the step.
-    pub fn propagate_only(&mut self, record: &StepRecord) -> Result<StepCounts, Rejection> {
+    pub fn propagate_and_weigh(&mut self, record: &StepRecord) -> Result<StepCounts, Rejection> {
         self.check(record)?;
         let (Some(setpoint), Some(last)) = (self.pending, self.last_seq) else {
             return Ok(StepCounts::default());

@@ -161,7 +161,7 @@ impl EstimatorProcess {
         self.counters.dropped += dropped as u64;
         for i in dropped..waiting {
             let record = self.pending[i];
-            match self.filter.propagate_only(&record) {
+            match self.filter.propagate_and_weigh(&record) {
                 Ok(_) => self.counters.caught_up += 1,
                 Err(rejection) => self.refused(&record, rejection),
             }

@@ -137,7 +137,7 @@ fn records_caught_up_through_are_weighed_by_their_measurement() {
         run.advance(&pair[0]);
         let behind = run.record(&pair[1]);
         let before: Vec<f64> = filter.particles().iter().map(|p| p.log_weight).collect();
-        filter.propagate_only(&behind).unwrap();
+        filter.propagate_and_weigh(&behind).unwrap();
         run.advance(&pair[1]);
         let d2 = joint_distances_rad2(&filter, &behind);
         let (near, far) = d2.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), d| {
