@@ -79,6 +79,9 @@ pub struct DemoReport {
     pub rt_loop_summary: Vec<String>,
     /// The FRI bridge's summary line (with [`Hardware::FakeFri`]).
     pub bridge_summary: Vec<String>,
+    /// The estimator's summary line: beliefs, records caught up through and dropped, step
+    /// time. It says whether the estimator kept up.
+    pub estimator_summary: Vec<String>,
     /// Processes that did not exit cleanly on SIGTERM.
     pub unclean_exits: Vec<String>,
     /// iceoryx2 services and dead nodes left behind.
@@ -125,6 +128,7 @@ pub fn run(plan: &DemoPlan) -> Result<DemoReport, String> {
         episodes,
         rt_loop_summary: summaries.rt_loop,
         bridge_summary: summaries.bridge,
+        estimator_summary: summaries.estimator,
         unclean_exits,
         stale,
     })
@@ -318,6 +322,7 @@ pub fn episode_line(number: usize, e: &EpisodeReport) -> String {
 pub(crate) struct Summaries {
     pub(crate) rt_loop: Vec<String>,
     pub(crate) bridge: Vec<String>,
+    pub(crate) estimator: Vec<String>,
 }
 
 /// Stops the processes in reverse order; returns their summaries and who exited uncleanly.
@@ -335,6 +340,9 @@ pub(crate) fn stop_all(processes: &mut [Process]) -> (Summaries, Vec<String>) {
             }
             "proprio-fri-bridge" => {
                 summaries.bridge = lines_of(&log, "proprio-fri-bridge: ", &["stopped:", "STOPPED"])
+            }
+            "proprio-estimator" => {
+                summaries.estimator = lines_of(&log, "proprio-estimator: ", &["beliefs "])
             }
             _ => {}
         }

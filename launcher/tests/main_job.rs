@@ -43,6 +43,12 @@ fn the_main_job_completes_end_to_end() {
     }
     assert!(stdout.contains("success rate: "), "{stdout}");
     assert!(stdout.contains("state_to_command: n "), "{stdout}");
+    // The estimator's own count, which says whether it kept up; it refused no record.
+    let estimator = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("beliefs ") && l.contains(", caught up "))
+        .unwrap_or_else(|| panic!("no estimator summary: {stdout}"));
+    assert!(estimator.contains("refused 0,"), "{estimator}");
     assert!(stdout.contains("no shared memory left behind"), "{stdout}");
     let _ = std::fs::remove_dir_all(&output);
 }

@@ -147,6 +147,7 @@ fn run_stack(plan: &BenchPlan, logs: &Path) -> Result<StackRun, String> {
     }
     let mut lines = summaries.rt_loop;
     lines.extend(summaries.bridge);
+    lines.extend(summaries.estimator);
     Ok(StackRun { summaries: lines })
 }
 

@@ -54,6 +54,12 @@ fn print_report(report: &DemoReport) {
     for line in &report.rt_loop_summary {
         println!("  {line}");
     }
+    println!(
+        "estimator (200 records a second, a belief for each but those caught up through or dropped):"
+    );
+    for line in &report.estimator_summary {
+        println!("  {line}");
+    }
     if !report.bridge_summary.is_empty() {
         println!("FRI bridge:");
         for line in &report.bridge_summary {
