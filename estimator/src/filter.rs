@@ -210,13 +210,9 @@ impl ParticleFilter {
         })
     }
 
-    /// Propagates the particles through a record and weighs them by its measurement, without
-    /// normalising, resampling or compressing: to catch up through records older than the one
-    /// that will be processed, at the cost of a χ² per particle beyond the propagation. The
-    /// weights multiply until the next [`Self::step`] normalises them, so a contact that one of
-    /// these records saw still counts. A degenerate likelihood is tempered as in a step; its
-    /// re-seeding waits for the step.
-    pub fn propagate_and_weigh(&mut self, record: &StepRecord) -> Result<StepCounts, Rejection> {
+    /// Propagates the particles through a record without weighting or compressing, to catch up
+    /// through records older than the one that will be processed.
+    pub fn propagate_only(&mut self, record: &StepRecord) -> Result<StepCounts, Rejection> {
         self.check(record)?;
         let (Some(setpoint), Some(last)) = (self.pending, self.last_seq) else {
             return Ok(StepCounts::default());
@@ -226,8 +222,6 @@ impl ParticleFilter {
         }
         let seed = mix(self.config.seed, record.header.seq);
         let counts = self.motion.propagate(&mut self.particles, &setpoint, seed);
-        let q_measured = self.robot.joint_vector(record.state.q());
-        self.weight(&q_measured);
         self.pending = Some(setpoint_of(&self.robot, &record.command));
         self.last_seq = Some(record.header.seq);
         Ok(counts)

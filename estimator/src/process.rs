@@ -2,9 +2,9 @@
 //!
 //! Every record it processes yields one belief, stamped with the record's sequence number. It
 //! never queues without bound: the subscriber keeps the 16 newest records (older ones are
-//! overwritten). When several wait, it propagates and weighs the particles through up to
-//! `max_catch_up` of the older ones (their commands move the particles, their measurements
-//! weigh them) and compresses with the newest only; records beyond that are dropped, the
+//! overwritten). When several wait, it propagates the particles through up to `max_catch_up`
+//! of the older ones (their commands are needed to move the particles; their measurements are
+//! not) and weighs and compresses with the newest only; records beyond that are dropped, the
 //! particles' arms are re-anchored at the measurement, and the belief says so
 //! (`SKIPPED_INPUT`, `REINITIALISED`).
 
@@ -46,7 +46,7 @@ pub struct ProcessCounters {
     pub beliefs: u64,
     /// Records refused by the filter.
     pub refused: u64,
-    /// Records propagated through and weighed, but not compressed into a belief, to catch up.
+    /// Records propagated through without their measurement, to catch up.
     pub caught_up: u64,
     /// Records dropped because the estimator was too far behind.
     pub dropped: u64,
@@ -150,8 +150,8 @@ impl EstimatorProcess {
         true
     }
 
-    /// Propagates and weighs through the older waiting records (at most `max_catch_up`, the
-    /// newest of them); returns whether any record got no belief of its own.
+    /// Propagates through the older waiting records (at most `max_catch_up`, the newest of
+    /// them); returns whether any record was not weighed.
     fn catch_up(&mut self) -> bool {
         let waiting = self.pending.len();
         if waiting == 0 {
@@ -161,7 +161,7 @@ impl EstimatorProcess {
         self.counters.dropped += dropped as u64;
         for i in dropped..waiting {
             let record = self.pending[i];
-            match self.filter.propagate_and_weigh(&record) {
+            match self.filter.propagate_only(&record) {
                 Ok(_) => self.counters.caught_up += 1,
                 Err(rejection) => self.refused(&record, rejection),
             }
