@@ -213,6 +213,18 @@ fn host(extra: &[&str]) -> Result<HostCli, String> {
     HostCli::parse(&with_a_policy(extra))
 }
 
+/// The evaluation and the host both refuse each of `bad` for `flag`, with an error that
+/// `names` the flag.
+fn both_refuse(flag: &str, bad: &[&str], names: impl Fn(&str, &str) -> bool) {
+    for value in bad {
+        let args = [flag, value];
+        let e = eval(&args).err().unwrap();
+        assert!(names(&e, flag), "eval, {value}: {e}");
+        let e = host(&args).err().unwrap();
+        assert!(names(&e, flag), "host, {value}: {e}");
+    }
+}
+
 #[test]
 fn the_evaluation_and_the_host_hold_exploration_as_training_does() {
     assert_eq!(eval(&[]).unwrap().plan.exploration_hold, 1);
@@ -220,13 +232,9 @@ fn the_evaluation_and_the_host_hold_exploration_as_training_does() {
     let held = ["--exploration-hold", "5"];
     assert_eq!(eval(&held).unwrap().plan.exploration_hold, 5);
     assert_eq!(host(&held).unwrap().exploration_hold, 5);
-    for bad in ["0", "-2", "five"] {
-        let flag = ["--exploration-hold", bad];
-        let e = eval(&flag).err().unwrap();
-        assert!(e.contains("--exploration-hold"), "eval, {bad}: {e}");
-        let e = host(&flag).err().unwrap();
-        assert!(e.contains("--exploration-hold"), "host, {bad}: {e}");
-    }
+    both_refuse("--exploration-hold", &["0", "-2", "five"], |e, flag| {
+        e.contains(flag)
+    });
 }
 
 #[test]
@@ -236,13 +244,11 @@ fn the_switch_margin_defaults_to_the_argmax_and_refuses_what_is_not_a_margin() {
     let margin = ["--switch-margin", "0.5"];
     assert_eq!(eval(&margin).unwrap().plan.switch_margin, 0.5);
     assert_eq!(host(&margin).unwrap().switch_margin, 0.5);
-    for bad in ["-0.1", "nan", "inf", "half"] {
-        let flag = ["--switch-margin", bad];
-        let e = eval(&flag).err().unwrap();
-        assert!(e.starts_with("--switch-margin"), "eval, {bad}: {e}");
-        let e = host(&flag).err().unwrap();
-        assert!(e.starts_with("--switch-margin"), "host, {bad}: {e}");
-    }
+    both_refuse(
+        "--switch-margin",
+        &["-0.1", "nan", "inf", "half"],
+        |e, flag| e.starts_with(flag),
+    );
 }
 
 #[test]
