@@ -211,3 +211,42 @@ fn a_bad_urdf_path_names_both_files() {
         "{err}"
     );
 }
+
+#[test]
+fn a_search_is_checked_field_by_field() {
+    let shipped = shipped("peg-in-hole-search.toml");
+    let line = shipped
+        .lines()
+        .find(|l| l.starts_with("search = "))
+        .expect("the insert has a search");
+    for (from, to, field, expected) in [
+        ("radius_m = 0.024", "radius_m = 0.0", "radius_m", "> 0"),
+        (
+            "circle_period_s = 2.0",
+            "circle_period_s = nan",
+            "circle_period_s",
+            "> 0",
+        ),
+        (
+            "spiral_period_s = 8.0",
+            "spiral_period_s = -8.0",
+            "spiral_period_s",
+            "> 0",
+        ),
+        ("yaw_rad = 0.12", "yaw_rad = -0.1", "yaw_rad", ">= 0"),
+        ("engage_m = 0.045", "engage_m = inf", "engage_m", "finite"),
+        ("fade_m = 0.01", "fade_m = 0.0", "fade_m", "> 0"),
+        ("press_m = 0.004", "press_m = -0.004", "press_m", "> 0"),
+    ] {
+        assert!(line.contains(from), "{from}");
+        let broken = shipped.replacen(line, &line.replacen(from, to, 1), 1);
+        let err = error_of(&broken);
+        let field = format!("controllers.target[1].search.{field}");
+        assert!(
+            err.contains(&field) && err.contains(expected),
+            "{from} -> {to}: {err}"
+        );
+    }
+    let err = error_of(&shipped.replacen(line, &line.replacen("press_m", "pres_m", 1), 1));
+    assert!(err.contains("pres_m"), "an unknown field is named: {err}");
+}

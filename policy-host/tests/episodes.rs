@@ -13,9 +13,12 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use shm_types::{Belief, MessageKind, MsgHeader};
 
+fn tasks_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks")
+}
+
 fn task(name: &str) -> Task {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("../assets/tasks/{name}"));
-    Task::load(&path).expect("shipped task")
+    Task::load(&tasks_dir().join(name)).expect("shipped task")
 }
 
 fn settings(observability: Observability, particles: usize) -> RunnerSettings {
@@ -262,5 +265,61 @@ fn with_the_pose_known_a_touch_stops_the_peg_at_the_face() {
         assert!(across.abs() < 0.005, "touch {touch}: {across} m across");
         assert!(height_m < 0.045, "beside the wall, below its top");
         assert!(pushed < 0.002, "pushed {pushed} m");
+    }
+}
+
+/// `peg-in-hole-search.toml` with its insert target moved by (dx, dy) m and turned by `yaw`
+/// rad in the part's frame, as a belief's mode that far off would place it, with or without
+/// the target's search (without, it is `peg-in-hole-guarded.toml`'s insert). Parsed as if
+/// beside the shipped tasks, so that the robot's path resolves.
+fn guarded_with_insert_off(dx: f64, dy: f64, yaw: f64, search: bool) -> Task {
+    let text = std::fs::read_to_string(tasks_dir().join("peg-in-hole-search.toml")).unwrap();
+    let insert = "pose = { xyz_m = [0.0, 0.0, 0.005], rpy_rad = [0.0, 3.141592653589793, 0.0] }";
+    let moved = format!(
+        "pose = {{ xyz_m = [{dx}, {dy}, 0.005], rpy_rad = [0.0, 3.141592653589793, {yaw}] }}"
+    );
+    assert_eq!(text.matches(insert).count(), 1, "the shipped insert target");
+    let mut text = text.replacen(insert, &moved, 1);
+    if !search {
+        let line = text
+            .lines()
+            .find(|line| line.starts_with("search = "))
+            .expect("the insert's search")
+            .to_string();
+        text = text.replacen(&format!("{line}\n"), "", 1);
+    }
+    let path = tasks_dir().join("peg-in-hole-search-insert-off.toml");
+    let task = Task::parse(&text, &path).expect("the edited task");
+    assert_eq!(task.controllers.targets[1].search.is_some(), search);
+    task
+}
+
+#[test]
+fn a_search_finds_the_hole_that_an_insert_a_centimetre_off_misses() {
+    // Full observability, the insert target off the hole as a belief's mode can be: the peg
+    // lands on a wall's top. Without the search it stays there until the timeout; with it, it
+    // spirals and turns under a light press until it drops in, moving the part by less than
+    // 5 mm (3.4 mm in the turned case, under 0.1 mm in the others).
+    for (dx, dy, yaw) in [(0.008, 0.0, 0.0), (0.01, 0.01, 0.0), (-0.01, 0.004, -0.12)] {
+        for search in [false, true] {
+            let task = guarded_with_insert_off(dx, dy, yaw, search);
+            let mut runner = EpisodeRunner::new(&task, settings(Observability::Full, 1)).unwrap();
+            let mut script = Script(vec![0, 0, 0, 1], 0);
+            let episode = runner.run(1, &mut script).unwrap();
+            let expected = if search {
+                Outcome::Success
+            } else {
+                Outcome::Timeout
+            };
+            assert_eq!(
+                episode.outcome, expected,
+                "insert off by ({dx}, {dy}) m, {yaw} rad, search {search}"
+            );
+            assert!(
+                pushed_m(&episode) < 0.005,
+                "pushed {} m",
+                pushed_m(&episode)
+            );
+        }
     }
 }

@@ -7,11 +7,12 @@
 //! reason is counted and recorded.
 
 use model::{JointVector, RobotModel};
+use nalgebra::Point3;
 use shm_types::{Belief, CommandMode, ControllerChoice, JointCommand, JointState};
 
 use crate::config::SafeMode;
 use crate::controllers::cartesian::{self, CartesianParams, TaskError};
-use crate::controllers::grid::{GridTarget, TargetGrid};
+use crate::controllers::grid::{GridTarget, TargetGrid, ToolAt};
 use crate::controllers::limits::{LimitParams, limit_rows};
 use crate::controllers::safe::{self, Retract};
 use crate::qp::{BoxQp, ClarabelQp, JointRows, QpFailure, QpProblem, QpSolver};
@@ -121,6 +122,8 @@ pub struct Cycle {
     recorder: FlightRecorder,
     clock: fn() -> u64,
     ages: (Option<u64>, Option<u64>),
+    /// The search's clock: controller `.0`'s search started at stamp `.1` (ns).
+    search_since: Option<(u32, u64)>,
 }
 
 impl Cycle {
@@ -154,6 +157,7 @@ impl Cycle {
             recorder: FlightRecorder::new(),
             clock,
             ages: (None, None),
+            search_since: None,
         }
     }
 
@@ -248,7 +252,12 @@ impl Cycle {
         };
         let mut qp_ns = 0;
         let (mut active, mut fallback, mut task_error, mut qdd) = match plan {
-            Ok((index, target)) => match self.solve_cartesian(&reference, &target, &mut qp_ns) {
+            Ok((index, target)) => match self.solve_cartesian(
+                &reference,
+                (index, &target),
+                state.header.stamp_ns,
+                &mut qp_ns,
+            ) {
                 Ok((qdd, error)) => (Active::Cartesian { index }, None, error, qdd),
                 Err(failure) => {
                     let (active, qdd) = self.safe_acceleration(&reference);
@@ -322,6 +331,7 @@ impl Cycle {
             self.episode = state.episode;
             self.warm_start = JointVector::zeros();
             self.tracking_error_filtered_rad = JointVector::zeros();
+            self.search_since = None;
         } else if state.header.seq > self.last_state_seq + 1 {
             self.counters.skipped_states += state.header.seq - self.last_state_seq - 1;
         }
@@ -385,15 +395,39 @@ impl Cycle {
     }
 
     /// Builds and solves the Cartesian controller's QP at the reference, toward this cycle's goal
-    /// (the target, or the waypoint of its guarded approach).
+    /// (the target, the waypoint of its guarded approach, or the target moved by its search).
+    /// A search needs the state's stamp and where the tool is: the reference less the load
+    /// check's low-passed tracking error, because a single measurement is as noisy as the
+    /// encoders (1° in the benchmark tasks, centimetres at the TCP).
     fn solve_cartesian(
         &mut self,
         reference: &Reference,
-        target: &GridTarget,
+        (index, target): (u32, &GridTarget),
+        stamp_ns: u64,
         qp_ns: &mut u64,
     ) -> Result<(JointVector, TaskError), QpFailure> {
         let poses = self.robot.forward(&reference.q_rad);
-        let goal = self.grid.goal(target, &poses.pose_world_tcp);
+        let measured_world_tcp = target.search.map(|_| {
+            let q_filtered = reference.q_rad - self.tracking_error_filtered_rad;
+            let tcp = self.robot.forward(&q_filtered).pose_world_tcp;
+            Point3::from(tcp.translation.vector)
+        });
+        let searching_s = self
+            .search_since
+            .filter(|(since_index, _)| *since_index == index)
+            .map(|(_, since_ns)| stamp_ns.saturating_sub(since_ns) as f64 * 1e-9);
+        let tool = ToolAt {
+            reference_world_tcp: poses.pose_world_tcp,
+            measured_world_tcp,
+            searching_s,
+        };
+        let goal = self.grid.goal(target, &tool);
+        self.search_since = match (goal.searching, searching_s) {
+            (false, _) => None,
+            (true, None) if goal.at_face => Some((index, stamp_ns)),
+            (true, _) => self.search_since,
+        };
+        let goal = goal.pose;
         let error = cartesian::build_cost(
             &self.robot,
             &self.params.cartesian,

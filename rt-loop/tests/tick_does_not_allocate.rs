@@ -20,7 +20,7 @@ use std::time::Duration;
 
 use common::*;
 use ipc::{Ipc, Notifier, Publisher, Subscriber};
-use model::task::TransitSpec;
+use model::task::{SearchSpec, TransitSpec};
 use rt_loop::config::{QpBackend, RtConfig, WakeMode};
 use rt_loop::process::{LoopParams, RtProcess};
 use rt_loop::setup::{self, RtPorts};
@@ -177,22 +177,39 @@ const GUARDED: Option<TransitSpec> = Some(TransitSpec {
     lift_band_m: 0.01,
 });
 
+/// A search on every target that engages at any height below 1 m, so that every cycle that
+/// reaches its target runs it (about 2,100 of the 10,000 below, counted once by hand).
+const SEARCH: SearchSpec = SearchSpec {
+    radius_m: 0.02,
+    circle_period_s: 2.0,
+    spiral_period_s: 8.0,
+    yaw_rad: 0.1,
+    yaw_period_s: 3.0,
+    engage_m: 1.0,
+    fade_m: 0.01,
+    press_m: 0.004,
+};
+
 /// Runs `cycles` cycles of the process against the world, with the estimator silent during
 /// `silent` (so the cycle falls back to hold and hands a fault dump over), and returns what
-/// the RT side allocated and how it woke up. `transit` replaces the task's.
+/// the RT side allocated and how it woke up. `controllers` replaces the task's transit and
+/// sets every target's search.
 fn run(
     qp: QpBackend,
     wake: WakeMode,
     cycles: u64,
     silent: std::ops::Range<u64>,
-    transit: Option<TransitSpec>,
+    controllers: (Option<TransitSpec>, Option<SearchSpec>),
 ) -> Counted {
     let prefix = system_prefix(match wake {
         WakeMode::Event => "ev",
         WakeMode::Poll => "po",
     });
     let mut task = cube_task();
-    task.controllers.transit = transit;
+    task.controllers.transit = controllers.0;
+    for target in &mut task.controllers.targets {
+        target.search = controllers.1;
+    }
     let config = RtConfig {
         qp_solver: qp,
         ..RtConfig::default()
@@ -291,13 +308,14 @@ fn system_prefix(label: &str) -> String {
 
 #[test]
 fn ten_thousand_cycles_do_not_allocate() {
-    // Guarded approaches: every controller's goal is a waypoint computed in the cycle.
+    // Guarded approaches with searches: every controller's goal is a waypoint or a search
+    // computed in the cycle.
     let event = run(
         QpBackend::ActiveSet,
         WakeMode::Event,
         10_000,
         4_000..4_100,
-        GUARDED,
+        (GUARDED, Some(SEARCH)),
     );
     println!(
         "event wake-up: {} allocations in 10000 cycles ({} of them woken by the notification, {} states late), {} fault dumps handed over",
@@ -313,7 +331,13 @@ fn ten_thousand_cycles_do_not_allocate() {
         event.woken_by_event,
         event.late
     );
-    let poll = run(QpBackend::ActiveSet, WakeMode::Poll, 2_000, 0..0, None);
+    let poll = run(
+        QpBackend::ActiveSet,
+        WakeMode::Poll,
+        2_000,
+        0..0,
+        (None, None),
+    );
     println!(
         "poll wake-up: {} allocations in 2000 cycles",
         poll.allocations
@@ -325,7 +349,14 @@ fn ten_thousand_cycles_do_not_allocate() {
 /// `dependencies-measured.md`. If a release stops doing so, this test says so.
 #[test]
 fn the_clarabel_backend_allocates_in_every_solve() {
-    let allocations = run(QpBackend::Clarabel, WakeMode::Event, 500, 0..0, None).allocations;
+    let allocations = run(
+        QpBackend::Clarabel,
+        WakeMode::Event,
+        500,
+        0..0,
+        (None, None),
+    )
+    .allocations;
     println!("clarabel: {allocations} allocations in 500 cycles");
     assert!(
         allocations >= 500,

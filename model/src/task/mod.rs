@@ -13,8 +13,8 @@ use nalgebra::{Isometry3, Vector3};
 pub use schema::{
     BodySpec, ControllersSpec, EncoderSpec, EpisodeSpec, GoalSpec, ObjectDimension,
     ObjectNoiseSpec, ObjectPartSpec, ObjectSpec, PhysicsSpec, PoseSpec, PriorModeSpec, PriorSpec,
-    RobotSpec, ShapeSpec, TASK_FORMAT_VERSION, TargetSpec, Task, ToolPartSpec, ToolSpec,
-    TransitSpec,
+    RobotSpec, SearchSpec, ShapeSpec, TASK_FORMAT_VERSION, TargetSpec, Task, ToolPartSpec,
+    ToolSpec, TransitSpec,
 };
 
 use crate::geometry::{Inertial, Shape, pose_from_xyz_rpy};

@@ -166,6 +166,55 @@ pub struct TargetSpec {
     /// the target, so the last move is sideways, onto a face. Needs `[controllers.transit]`.
     #[serde(default)]
     pub approach_xyz_m: Option<[f64; 3]>,
+    /// A search: when the descent onto this target is blocked, the tool circles and turns about
+    /// the target until it gives way (rule in [`SearchSpec`]).
+    #[serde(default)]
+    pub search: Option<SearchSpec>,
+}
+
+/// A search for an opening below the target, for an insertion whose target is known only to a
+/// few millimetres and degrees (in the frame of the target's object mode, z up).
+///
+/// It acts by the tool's height z (the reference less the low-passed tracking error: a single
+/// reading carries the encoders' noise), at the scale s = clamp((z − `engage_m` + `fade_m`) /
+/// `fade_m`, 0, 1): fully at or above `engage_m` (set it just below the face a blocked tool
+/// would rest on), not at all once the tool has sunk `fade_m` below it into the opening. Its
+/// clock starts when the waypoint is the target and the tool has come within `fade_m` above
+/// `engage_m`. t seconds later the goal is the target moved sideways by s · r(t) in the
+/// direction of angle 2π t / `circle_period_s`, with r(t) rising from 0 to `radius_m` and back
+/// every `spiral_period_s` (a spiral out and in), turned about the vertical through the TCP by
+/// s · `yaw_rad` · sin(2π t / `yaw_period_s`), and raised to no more than s · `press_m` below
+/// the tool, so that a blocked tool presses lightly enough to slide instead of being bent aside
+/// by its own press.
+///
+/// The clock is the rule's one piece of state; the cycle resets it when the controller changes,
+/// when the waypoint is no longer the target and at a new episode. With a transit, the funnel
+/// is wider by `radius_m` while the clock runs.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSpec {
+    /// The largest sideways move of the TCP (m).
+    pub radius_m: f64,
+    /// The period of one circle (s).
+    pub circle_period_s: f64,
+    /// The period of one spiral, from the target out to `radius_m` and back (s).
+    pub spiral_period_s: f64,
+    /// The amplitude of the turn about the vertical (rad).
+    #[serde(default)]
+    pub yaw_rad: f64,
+    /// The period of the turn (s).
+    #[serde(default = "default_yaw_period")]
+    pub yaw_period_s: f64,
+    /// The height of the measured TCP at and above which the search acts fully (m).
+    pub engage_m: f64,
+    /// How far below `engage_m` the search fades out (m).
+    pub fade_m: f64,
+    /// How far below the measured TCP the goal may be while searching (m).
+    pub press_m: f64,
+}
+
+fn default_yaw_period() -> f64 {
+    1.0
 }
 
 /// A placement: position and roll-pitch-yaw (extrinsic x, y, z), like a URDF origin.

@@ -1,6 +1,6 @@
 //! Range checks of a parsed task file. Each failure names the field's dotted path.
 
-use super::{GoalSpec, ShapeSpec, TASK_FORMAT_VERSION, Task, TaskError, TransitSpec};
+use super::{GoalSpec, SearchSpec, ShapeSpec, TASK_FORMAT_VERSION, Task, TaskError, TransitSpec};
 use crate::robot::RobotModel;
 
 type Check = Result<(), TaskError>;
@@ -77,6 +77,9 @@ impl Task {
                     return Err(self.invalid(&field, "a [controllers.transit] to approach with"));
                 }
             }
+            if let Some(search) = &target.search {
+                self.validate_search(&format!("controllers.target[{i}].search"), search)?;
+            }
         }
         if let Some(transit) = &c.transit {
             self.validate_transit(transit)?;
@@ -89,6 +92,17 @@ impl Task {
             ));
         }
         Ok(())
+    }
+
+    fn validate_search(&self, field: &str, s: &SearchSpec) -> Check {
+        self.positive(&format!("{field}.radius_m"), s.radius_m)?;
+        self.positive(&format!("{field}.circle_period_s"), s.circle_period_s)?;
+        self.positive(&format!("{field}.spiral_period_s"), s.spiral_period_s)?;
+        self.non_negative(&format!("{field}.yaw_rad"), s.yaw_rad)?;
+        self.positive(&format!("{field}.yaw_period_s"), s.yaw_period_s)?;
+        self.all_finite(&format!("{field}.engage_m"), &[s.engage_m])?;
+        self.positive(&format!("{field}.fade_m"), s.fade_m)?;
+        self.positive(&format!("{field}.press_m"), s.press_m)
     }
 
     fn validate_transit(&self, t: &TransitSpec) -> Check {

@@ -5,10 +5,12 @@
 //!
 //! With a `[controllers.transit]` in the task, each cycle's goal is a waypoint on a guarded
 //! approach to the target instead of the target itself (see [`waypoint`]); a target with an
-//! approach point is a touch, reached sideways from that point (see [`touch_waypoint`]).
+//! approach point is a touch, reached sideways from that point (see [`touch_waypoint`]). A target
+//! with a search circles and turns about itself while the descent onto it is blocked (see
+//! [`searched`]).
 
-use model::task::{ControllersSpec, TransitSpec};
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector2};
+use model::task::{ControllersSpec, SearchSpec, TransitSpec};
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector2, Vector3};
 use shm_types::{Belief, GmmComponent, MAX_CONTROLLERS, MAX_GMM_COMPONENTS};
 
 /// The task's targets, in the object frame.
@@ -23,6 +25,7 @@ pub struct TargetGrid {
 struct GridEntry {
     pose: Isometry3<f64>,
     approach: Option<Point3<f64>>,
+    search: Option<SearchSpec>,
 }
 
 /// A selected controller's target: its object mode and its pose in that mode's frame.
@@ -34,6 +37,35 @@ pub struct GridTarget {
     pub in_object: Isometry3<f64>,
     /// A touch's approach point in the object frame (the task's `approach_xyz_m`).
     pub approach: Option<Point3<f64>>,
+    /// The target's search, if it has one.
+    pub search: Option<SearchSpec>,
+}
+
+/// Where the tool is in a cycle, for its goal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToolAt {
+    /// T_world_tcp of the reference (the set-point the cycle integrates).
+    pub reference_world_tcp: Isometry3<f64>,
+    /// Where the TCP is in the world (from the reference less the low-passed tracking error);
+    /// needed only by a target with a search.
+    pub measured_world_tcp: Option<Point3<f64>>,
+    /// Time since the search's clock started under this controller (s), the phase of the
+    /// search; `None` if the clock has not started.
+    pub searching_s: Option<f64>,
+}
+
+/// A cycle's goal, and where the tool is in its target's search. The search's clock starts
+/// when the tool first comes to the face and runs while the waypoint stays the target, so that
+/// the encoders' noise on the tool's height does not restart it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Goal {
+    /// T_world_goal.
+    pub pose: Isometry3<f64>,
+    /// The target has a search and the waypoint is the target.
+    pub searching: bool,
+    /// Searching, and the measured TCP is no more than `fade_m` above the search's `engage_m`:
+    /// the search's clock starts.
+    pub at_face: bool,
 }
 
 impl GridTarget {
@@ -92,6 +124,36 @@ pub fn touch_waypoint(
     waypoint(transit, tcp, &approach_pose)
 }
 
+/// `target`, in the object frame, moved by its search (the rule is in [`SearchSpec`]) for the
+/// measured TCP at `measured` (object frame), `time_s` after the tool came to the face: sideways
+/// on a spiral, turned about the vertical through the TCP, and raised to press no deeper than
+/// `press_m` below the tool. Sunk below the search's band, it is the target.
+pub fn searched(
+    search: &SearchSpec,
+    target: &Isometry3<f64>,
+    measured: &Point3<f64>,
+    time_s: f64,
+) -> Isometry3<f64> {
+    let scale = ((measured.z - search.engage_m + search.fade_m) / search.fade_m).clamp(0.0, 1.0);
+    if scale.is_nan() || scale == 0.0 {
+        return *target;
+    }
+    let tau = std::f64::consts::TAU;
+    let spiral = 1.0 - (2.0 * (time_s / search.spiral_period_s).rem_euclid(1.0) - 1.0).abs();
+    let radius_m = scale * search.radius_m * spiral;
+    let heading = tau * time_s / search.circle_period_s;
+    let goal = target.translation.vector;
+    let lowest_m = measured.z - search.press_m;
+    let position = Vector3::new(
+        goal.x + radius_m * heading.cos(),
+        goal.y + radius_m * heading.sin(),
+        goal.z + scale * (lowest_m - goal.z).max(0.0),
+    );
+    let yaw = scale * search.yaw_rad * (tau * time_s / search.yaw_period_s).sin();
+    let turn = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+    Isometry3::from_parts(Translation3::from(position), turn * target.rotation)
+}
+
 /// The horizontal (x, y) distance from `point` to the segment from `a` to `b`.
 fn horizontal_distance_to_segment_m(point: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> f64 {
     let p = Vector2::new(point.x - a.x, point.y - a.y);
@@ -122,6 +184,7 @@ impl TargetGrid {
             let entry = GridEntry {
                 pose: target.pose.isometry(),
                 approach: target.approach_xyz_m.map(Point3::from),
+                search: target.search,
             };
             targets
                 .push(entry)
@@ -162,25 +225,52 @@ impl TargetGrid {
             object: object_pose(&belief.components()[a / n]),
             in_object: entry.pose,
             approach: entry.approach,
+            search: entry.search,
         })
     }
 
-    /// This cycle's goal in the world for a TCP at `pose_world_tcp` heading to `target`: the
-    /// target itself, or the guarded approach's waypoint.
-    pub fn goal(&self, target: &GridTarget, pose_world_tcp: &Isometry3<f64>) -> Isometry3<f64> {
-        match &self.transit {
-            None => target.world(),
-            Some(transit) => {
-                let tcp = target
-                    .object
-                    .inverse_transform_point(&Point3::from(pose_world_tcp.translation.vector));
-                let waypoint = match &target.approach {
-                    None => waypoint(transit, &tcp, &target.in_object),
-                    Some(approach) => touch_waypoint(transit, &tcp, approach, &target.in_object),
+    /// This cycle's goal in the world for the tool at `tool`, heading to `target`: the target
+    /// itself, or the guarded approach's waypoint; once the waypoint is the target and the tool
+    /// is at the face, the target moved by its search.
+    pub fn goal(&self, target: &GridTarget, tool: &ToolAt) -> Goal {
+        let tcp = target
+            .object
+            .inverse_transform_point(&Point3::from(tool.reference_world_tcp.translation.vector));
+        let waypoint = match (&self.transit, &target.approach) {
+            (None, _) => target.in_object,
+            (Some(transit), None) => {
+                // A running search moves the reference off the target; that must not count as
+                // leaving the funnel. Before it runs, the approach is as guarded as without one.
+                let searching = tool.searching_s.is_some();
+                let widened = TransitSpec {
+                    capture_radius_m: transit.capture_radius_m
+                        + target
+                            .search
+                            .filter(|_| searching)
+                            .map_or(0.0, |s| s.radius_m),
+                    ..*transit
                 };
-                target.object * waypoint
+                waypoint(&widened, &tcp, &target.in_object)
+            }
+            (Some(transit), Some(approach)) => {
+                touch_waypoint(transit, &tcp, approach, &target.in_object)
+            }
+        };
+        let mut goal = Goal {
+            pose: target.object * waypoint,
+            searching: false,
+            at_face: false,
+        };
+        if let (Some(search), Some(measured)) = (&target.search, &tool.measured_world_tcp) {
+            let measured = target.object.inverse_transform_point(measured);
+            goal.searching = waypoint == target.in_object;
+            goal.at_face = goal.searching && measured.z <= search.engage_m + search.fade_m;
+            if goal.at_face || (goal.searching && tool.searching_s.is_some()) {
+                let elapsed_s = tool.searching_s.unwrap_or(0.0);
+                goal.pose = target.object * searched(search, &waypoint, &measured, elapsed_s);
             }
         }
+        goal
     }
 }
 
@@ -311,6 +401,7 @@ mod tests {
                     rpy_rad: [0.0, 0.0, 0.0],
                 },
                 approach_xyz_m: None,
+                search: None,
             }],
             transit: Some(TransitSpec {
                 height_m: 0.09,
@@ -326,10 +417,15 @@ mod tests {
             object,
             in_object: at(0.0775, 0.0, 0.03),
             approach: None,
+            search: None,
         };
         // The TCP at the object's -x probe, low: lift in place, in world coordinates.
-        let tcp_world = object * at(-0.0775, 0.0, 0.03);
-        let goal = grid.goal(&target, &tcp_world);
+        let tool = ToolAt {
+            reference_world_tcp: object * at(-0.0775, 0.0, 0.03),
+            measured_world_tcp: None,
+            searching_s: None,
+        };
+        let goal = grid.goal(&target, &tool).pose;
         let expected = object * at(-0.0775, 0.0, 0.09);
         assert!((goal.translation.vector - expected.translation.vector).norm() < 1e-12);
         // Without a transit the goal is the target.
@@ -338,6 +434,120 @@ mod tests {
             ..spec
         })
         .unwrap();
-        assert_eq!(direct.goal(&target, &tcp_world), target.world());
+        assert_eq!(direct.goal(&target, &tool).pose, target.world());
+    }
+
+    const SEARCH: SearchSpec = SearchSpec {
+        radius_m: 0.012,
+        circle_period_s: 2.0,
+        spiral_period_s: 8.0,
+        yaw_rad: 0.1,
+        yaw_period_s: 3.0,
+        engage_m: 0.045,
+        fade_m: 0.01,
+        press_m: 0.008,
+    };
+
+    fn down_at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
+        let down = UnitQuaternion::from_euler_angles(0.0, std::f64::consts::PI, 0.0);
+        Isometry3::from_parts(Translation3::new(x, y, z), down)
+    }
+
+    #[test]
+    fn a_search_leaves_a_tool_sunk_into_the_opening_alone() {
+        let insert = down_at(0.0, 0.0, 0.005);
+        for z in [0.034, 0.02, 0.0, f64::NAN] {
+            let measured = Point3::new(0.003, 0.0, z);
+            assert_eq!(searched(&SEARCH, &insert, &measured, 3.7), insert);
+        }
+    }
+
+    #[test]
+    fn a_search_on_the_face_spirals_turns_and_presses_lightly() {
+        let insert = down_at(0.0, 0.0, 0.005);
+        let on_top = Point3::new(0.008, 0.0, 0.05);
+        // At t = 12 s: six circles (heading +x), one and a half spirals (the widest point) and
+        // four turns (no yaw): 12 mm along +x, 8 mm below the tool.
+        let goal = searched(&SEARCH, &insert, &on_top, 12.0);
+        let v = goal.translation.vector;
+        assert!(
+            (v.x - 0.012).abs() < 1e-9 && v.y.abs() < 1e-9 && (v.z - 0.042).abs() < 1e-9,
+            "{v:?}"
+        );
+        assert!(goal.rotation.angle_to(&insert.rotation) < 1e-9);
+        // Half sunk into the band: half the radius, half the lift.
+        let half = searched(&SEARCH, &insert, &Point3::new(0.008, 0.0, 0.04), 12.0);
+        let v = half.translation.vector;
+        assert!((v.x - 0.006).abs() < 1e-9 && (v.z - (0.005 + 0.5 * 0.027)).abs() < 1e-9);
+        // At a spiral's end (t = 8 s): nothing sideways, only the turn, 0.1 sin(2π 8/3).
+        let end = searched(&SEARCH, &insert, &on_top, 8.0);
+        assert!(end.translation.vector.xy().norm() < 1e-9);
+        let expected_yaw = (0.1 * (std::f64::consts::TAU * 8.0 / 3.0).sin()).abs();
+        assert!((end.rotation.angle_to(&insert.rotation) - expected_yaw).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_goal_searches_only_at_the_target_and_only_when_blocked() {
+        let spec = ControllersSpec {
+            time_constant_s: 0.2,
+            targets: vec![model::task::TargetSpec {
+                name: "insert".to_string(),
+                pose: model::task::PoseSpec {
+                    xyz_m: [0.0, 0.0, 0.005],
+                    rpy_rad: [0.0, std::f64::consts::PI, 0.0],
+                },
+                approach_xyz_m: None,
+                search: Some(SEARCH),
+            }],
+            transit: Some(TRANSIT),
+        };
+        let grid = TargetGrid::new(&spec).unwrap();
+        let object = Isometry3::translation(0.6, 0.0, 0.0);
+        let target = GridTarget {
+            object,
+            in_object: down_at(0.0, 0.0, 0.005),
+            approach: None,
+            search: Some(SEARCH),
+        };
+        let tool = |reference: [f64; 3], measured: [f64; 3]| ToolAt {
+            reference_world_tcp: object * down_at(reference[0], reference[1], reference[2]),
+            measured_world_tcp: Some(object * Point3::from(measured)),
+            searching_s: Some(12.0),
+        };
+        // The tool held on a wall's top 8 mm off, 12 s into its search: searching, with the
+        // reference 12 mm off the target, within the funnel the search widens.
+        let blocked = grid.goal(&target, &tool([0.012, 0.0, 0.045], [0.008, 0.0, 0.05]));
+        assert!(blocked.at_face);
+        assert!((blocked.pose.translation.vector.x - 0.612).abs() < 1e-9);
+        // Still descending above the face: the target, and the search's clock does not run.
+        let high = ToolAt {
+            searching_s: None,
+            ..tool([0.0, 0.0, 0.03], [0.0, 0.0, 0.07])
+        };
+        let high = grid.goal(&target, &high);
+        assert_eq!(
+            (high.pose, high.searching, high.at_face),
+            (target.world(), true, false)
+        );
+        // Sunk into the hole: the target.
+        let sunk = grid.goal(&target, &tool([0.0, 0.0, 0.005], [0.0, 0.0, 0.02]));
+        assert_eq!(sunk.pose, target.world());
+        // Outside the widened funnel the guarded approach lifts.
+        let lifting = grid.goal(&target, &tool([0.0, 0.03, 0.03], [0.0, 0.03, 0.06]));
+        assert!(!lifting.searching && !lifting.at_face);
+        assert_eq!(
+            position(&(object.inverse() * lifting.pose)),
+            [0.0, 0.03, 0.09]
+        );
+        // 12 mm off at the face, before the search has started: outside the plain funnel, so
+        // the approach lifts as it would without a search.
+        let before = ToolAt {
+            searching_s: None,
+            ..tool([0.012, 0.0, 0.045], [0.012, 0.0, 0.05])
+        };
+        let before = grid.goal(&target, &before);
+        assert!(!before.searching);
+        let lifted = (object.inverse() * before.pose).translation.vector;
+        assert!((lifted - Vector3::new(0.012, 0.0, 0.09)).norm() < 1e-12);
     }
 }
