@@ -33,6 +33,8 @@ pub enum ChooserSpec<'a> {
         epsilon: f64,
         /// Each exploring controller is kept for up to this many decisions.
         hold_max: u32,
+        /// The greedy choice's hysteresis (Q-value units, 0: the plain argmax).
+        switch_margin: f32,
         /// Seed of the exploration.
         seed: u64,
     },
@@ -154,12 +156,14 @@ fn work(
                     network,
                     epsilon,
                     hold_max,
+                    switch_margin,
                     seed: base,
                 },
                 None,
             ) => runner.run(
                 *seed,
-                &mut GreedyChooser::new(network, epsilon, hold_max, stream(base)),
+                &mut GreedyChooser::new(network, epsilon, hold_max, stream(base))
+                    .with_switch_margin(switch_margin),
             )?,
             (ChooserSpec::Policy { .. }, None) | (_, Some(_)) => {
                 return Err(EpisodeError::Internal("the policy was not loaded".into()));

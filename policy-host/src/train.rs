@@ -61,6 +61,10 @@ pub struct TrainingPlan {
     /// kept for a uniformly drawn 1..=this many decisions (1: the paper's switching at every
     /// decision). See `episode::chooser::RandomChooser`.
     pub exploration_hold: u32,
+    /// The greedy and validation episodes' hysteresis (decision 0014): the greedy choice keeps
+    /// the controller chosen before unless another's Q-value is higher by this; 0 is the plain
+    /// argmax.
+    pub switch_margin: f32,
     /// Gradient steps on the random episodes.
     pub initial_steps: u32,
     /// Further gradient steps on both sets.
@@ -416,6 +420,7 @@ fn greedy_episodes(
         network,
         epsilon: plan.greedy_epsilon,
         hold_max: plan.exploration_hold,
+        switch_margin: plan.switch_margin,
         seed: plan.seed,
     };
     Ok(run_episodes(
@@ -817,6 +822,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
          | setting | value |\n|---|---|\n\
          | random episodes | {re} |\n| greedy episodes (ε = {eps}) | {ge} in {rounds} round(s) |\n\
          | exploration: each random controller held for | 1..={hold} decisions |\n\
+         | greedy choice's switch margin (Q) | {margin} |\n\
          | components mirrored | {mirror} |\n\
          | gradient steps (first, final) | {is}, {fs} |\n| batch | {batch} |\n\
          | γ | {gamma} |\n| Adam learning rate | {lr:e} |\n| L2 (coupled) | {l2} |\n\
@@ -840,6 +846,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         ge = greedy_count,
         eps = plan.greedy_epsilon,
         hold = plan.exploration_hold,
+        margin = plan.switch_margin,
         is = first_steps,
         fs = plan.final_steps,
         batch = plan.dqn.batch,

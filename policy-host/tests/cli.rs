@@ -249,6 +249,12 @@ fn the_switch_margin_defaults_to_the_argmax_and_refuses_what_is_not_a_margin() {
         &["-0.1", "nan", "inf", "half"],
         |e, flag| e.starts_with(flag),
     );
+    // Training's greedy rounds take the same margin, checked the same way.
+    let train = |extra: &[&str]| TrainCli::parse(&args_then(&["--task", "t", "--out", "o"], extra));
+    assert_eq!(train(&[]).unwrap().plan.switch_margin, 0.0);
+    assert_eq!(train(&margin).unwrap().plan.switch_margin, 0.5);
+    let e = train(&["--switch-margin", "-0.1"]).err().unwrap();
+    assert!(e.starts_with("--switch-margin"), "{e}");
 }
 
 #[test]

@@ -32,6 +32,9 @@ options:
   --exploration-hold N       keep each random controller (random episodes, exploration) for
                              1..=N decisions, drawn uniformly; for controllers that need more
                              than one decision period to arrive [1: switch at each decision]
+  --switch-margin Q          in the greedy and validation episodes, keep the controller chosen
+                             before unless another's Q-value is higher by Q (hysteresis,
+                             decision 0014) [0: the argmax]
   --initial-steps N          gradient steps on the random episodes [20000]
   --final-steps N            further gradient steps on both sets [20000]
   --particles N              the estimator's particles during training [30]
@@ -100,6 +103,7 @@ impl TrainCli {
                 "--huber-delta",
                 "--epsilon",
                 "--exploration-hold",
+                "--switch-margin",
                 "--initial-steps",
                 "--final-steps",
                 "--particles",
@@ -136,6 +140,7 @@ impl TrainCli {
             validation_episodes: flags.get("--validation-episodes", 0)?,
             greedy_epsilon: flags.fraction("--epsilon", 0.1)?,
             exploration_hold: flags.get("--exploration-hold", 1)?,
+            switch_margin: flags.switch_margin()?,
             initial_steps: flags.get("--initial-steps", 20_000)?,
             final_steps: flags.get("--final-steps", 20_000)?,
             observability,

@@ -120,6 +120,13 @@ impl<'a, R: Rng> GreedyChooser<'a, R> {
             rng,
         }
     }
+
+    /// The same chooser with the greedy choice's hysteresis: see
+    /// [`Exploration::with_switch_margin`].
+    pub fn with_switch_margin(mut self, margin: f32) -> Self {
+        self.exploration = self.exploration.with_switch_margin(margin);
+        self
+    }
 }
 
 impl<R: Rng> Chooser for GreedyChooser<'_, R> {
