@@ -390,26 +390,27 @@ mod tests {
         assert_eq!(touch_goal([0.0715, 0.006, 0.03]), [0.0775, 0.0, 0.03]);
     }
 
-    #[test]
-    fn the_goal_is_the_waypoint_in_the_world() {
-        let spec = ControllersSpec {
+    /// Controllers of one target at `pose` with [`TRANSIT`] and an optional search.
+    fn one_target(pose: model::task::PoseSpec, search: Option<SearchSpec>) -> ControllersSpec {
+        ControllersSpec {
             time_constant_s: 0.2,
             targets: vec![model::task::TargetSpec {
-                name: "probe".to_string(),
-                pose: model::task::PoseSpec {
-                    xyz_m: [0.0775, 0.0, 0.03],
-                    rpy_rad: [0.0, 0.0, 0.0],
-                },
+                name: "target".to_string(),
+                pose,
                 approach_xyz_m: None,
-                search: None,
+                search,
             }],
-            transit: Some(TransitSpec {
-                height_m: 0.09,
-                capture_radius_m: 0.004,
-                funnel_slope: 0.1,
-                lift_band_m: 0.01,
-            }),
+            transit: Some(TRANSIT),
+        }
+    }
+
+    #[test]
+    fn the_goal_is_the_waypoint_in_the_world() {
+        let probe = model::task::PoseSpec {
+            xyz_m: [0.0775, 0.0, 0.03],
+            rpy_rad: [0.0, 0.0, 0.0],
         };
+        let spec = one_target(probe, None);
         let grid = TargetGrid::new(&spec).unwrap();
         let yaw = UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2);
         let object = Isometry3::from_parts(Translation3::new(0.6, 0.0, 0.0), yaw);
@@ -488,19 +489,11 @@ mod tests {
 
     #[test]
     fn the_goal_searches_only_at_the_target_and_only_when_blocked() {
-        let spec = ControllersSpec {
-            time_constant_s: 0.2,
-            targets: vec![model::task::TargetSpec {
-                name: "insert".to_string(),
-                pose: model::task::PoseSpec {
-                    xyz_m: [0.0, 0.0, 0.005],
-                    rpy_rad: [0.0, std::f64::consts::PI, 0.0],
-                },
-                approach_xyz_m: None,
-                search: Some(SEARCH),
-            }],
-            transit: Some(TRANSIT),
+        let insert = model::task::PoseSpec {
+            xyz_m: [0.0, 0.0, 0.005],
+            rpy_rad: [0.0, std::f64::consts::PI, 0.0],
         };
+        let spec = one_target(insert, Some(SEARCH));
         let grid = TargetGrid::new(&spec).unwrap();
         let object = Isometry3::translation(0.6, 0.0, 0.0);
         let target = GridTarget {
