@@ -237,6 +237,12 @@ fn a_search_is_checked_field_by_field() {
         ("engage_m = 0.045", "engage_m = inf", "engage_m", "finite"),
         ("fade_m = 0.01", "fade_m = 0.0", "fade_m", "> 0"),
         ("press_m = 0.004", "press_m = -0.004", "press_m", "> 0"),
+        (
+            "press_m = 0.004",
+            "press_m = 0.004, hold_s = -1.0",
+            "hold_s",
+            ">= 0",
+        ),
     ] {
         assert!(line.contains(from), "{from}");
         let broken = shipped.replacen(line, &line.replacen(from, to, 1), 1);

@@ -323,3 +323,31 @@ fn a_search_finds_the_hole_that_an_insert_a_centimetre_off_misses() {
         }
     }
 }
+
+#[test]
+fn a_search_held_for_its_hold_s_outlasts_a_choice_that_flips_away() {
+    // The insert 8 mm off, chosen for two decisions only, then "above": the search has just
+    // begun on the rim, and without a hold the peg is lifted off it. Held for 8 s, the search
+    // runs on past the choice until the peg drops in, and the episode records the insert as
+    // the action of every held decision.
+    for hold_s in [0.0, 8.0] {
+        let mut task = guarded_with_insert_off(0.008, 0.0, 0.0, true);
+        task.controllers.targets[1].search.as_mut().unwrap().hold_s = hold_s;
+        let mut runner = EpisodeRunner::new(&task, settings(Observability::Full, 1)).unwrap();
+        let mut script = Script(vec![0, 0, 0, 1, 1, 0], 0);
+        let episode = runner.run(1, &mut script).unwrap();
+        let inserts = episode.actions.iter().filter(|&&a| a == 1).count();
+        if hold_s > 0.0 {
+            assert_eq!(episode.outcome, Outcome::Success, "held {hold_s} s");
+            assert!(inserts > 2, "{:?}", episode.actions);
+            assert!(
+                episode.actions[3..].iter().all(|&a| a == 1),
+                "{:?}",
+                episode.actions
+            );
+        } else {
+            assert_eq!(episode.outcome, Outcome::Timeout, "not held");
+            assert_eq!(inserts, 2, "{:?}", episode.actions);
+        }
+    }
+}

@@ -188,6 +188,7 @@ const SEARCH: SearchSpec = SearchSpec {
     engage_m: 1.0,
     fade_m: 0.01,
     press_m: 0.004,
+    hold_s: 2.0,
 };
 
 /// Runs `cycles` cycles of the process against the world, with the estimator silent during

@@ -211,6 +211,10 @@ pub struct SearchSpec {
     pub fade_m: f64,
     /// How far below the measured TCP the goal may be while searching (m).
     pub press_m: f64,
+    /// How long a search, once its clock has started, keeps its controller whatever the latest
+    /// choice says (s); 0, the default, lets every choice through.
+    #[serde(default)]
+    pub hold_s: f64,
 }
 
 fn default_yaw_period() -> f64 {

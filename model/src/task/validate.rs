@@ -102,7 +102,8 @@ impl Task {
         self.positive(&format!("{field}.yaw_period_s"), s.yaw_period_s)?;
         self.all_finite(&format!("{field}.engage_m"), &[s.engage_m])?;
         self.positive(&format!("{field}.fade_m"), s.fade_m)?;
-        self.positive(&format!("{field}.press_m"), s.press_m)
+        self.positive(&format!("{field}.press_m"), s.press_m)?;
+        self.non_negative(&format!("{field}.hold_s"), s.hold_s)
     }
 
     fn validate_transit(&self, t: &TransitSpec) -> Check {

@@ -16,7 +16,7 @@ use model::{RobotModel, TaskError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rt_loop::config::RtConfig;
-use rt_loop::{Cycle, Fallback};
+use rt_loop::{Active, Cycle, Fallback};
 use shm_types::{Belief, ControllerChoice, JointCommand, JointState, StepRecord};
 use sim::measure::{self, StateStamp};
 use sim::{Setpoint, World};
@@ -76,7 +76,8 @@ pub struct Episode {
     pub outcome: Outcome,
     /// The observation at each decision, and the one at the end: `actions.len() + 1` of them.
     pub observations: Vec<Vec<f32>>,
-    /// The controller chosen at each decision.
+    /// The controller run after each decision: the one chosen, or the one a search's hold kept
+    /// (`hold_s` in the task's `search`), as the cycle's first step after the decision ran it.
     pub actions: Vec<u32>,
     /// Physics steps run.
     pub steps: u64,
@@ -203,6 +204,8 @@ struct Run {
     pose_world_object_start: nalgebra::Isometry3<f64>,
     observations: Vec<Vec<f32>>,
     actions: Vec<u32>,
+    /// The last action is still the choice: the next step records what the cycle ran.
+    action_unconfirmed: bool,
     trace: Vec<DecisionTrace>,
     fallback_cycles: u64,
     starved_steps: u64,
@@ -239,6 +242,7 @@ impl Run {
             pose_world_object_start: truth,
             observations: Vec::new(),
             actions: Vec::new(),
+            action_unconfirmed: false,
             trace: Vec::new(),
             fallback_cycles: 0,
             starved_steps: 0,
@@ -264,6 +268,7 @@ impl Run {
                 self.fallback_cycles += 1;
             }
         }
+        self.confirm_action(output.active);
         apply(
             &mut runner.world,
             &runner.robot,
@@ -288,6 +293,18 @@ impl Run {
             }
         }
         Ok(None)
+    }
+
+    /// Records the controller the cycle ran in the first step after a decision as its action:
+    /// a search's hold may have kept another than the one chosen. A safe controller leaves the
+    /// choice recorded.
+    fn confirm_action(&mut self, active: Active) {
+        if std::mem::take(&mut self.action_unconfirmed)
+            && let Active::Cartesian { index } = active
+            && let Some(action) = self.actions.last_mut()
+        {
+            *action = index;
+        }
     }
 
     fn measure(&mut self, runner: &EpisodeRunner) -> Result<JointState, EpisodeError> {
@@ -343,6 +360,7 @@ impl Run {
             trace.q_values = q.to_vec();
         }
         self.actions.push(action as u32);
+        self.action_unconfirmed = true;
         let stamp_ns = self.seq * Self::dt_ns(runner);
         let choice = ControllerChoice::new(
             self.actions.len() as u64,

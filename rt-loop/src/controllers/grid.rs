@@ -447,6 +447,7 @@ mod tests {
         engage_m: 0.045,
         fade_m: 0.01,
         press_m: 0.008,
+        hold_s: 0.0,
     };
 
     fn down_at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
