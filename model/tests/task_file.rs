@@ -214,7 +214,7 @@ fn a_bad_urdf_path_names_both_files() {
 
 #[test]
 fn a_search_is_checked_field_by_field() {
-    let shipped = shipped("peg-in-hole-search.toml");
+    let shipped = shipped("peg-in-hole-guarded.toml");
     let line = shipped
         .lines()
         .find(|l| l.starts_with("search = "))
@@ -237,12 +237,7 @@ fn a_search_is_checked_field_by_field() {
         ("engage_m = 0.045", "engage_m = inf", "engage_m", "finite"),
         ("fade_m = 0.01", "fade_m = 0.0", "fade_m", "> 0"),
         ("press_m = 0.004", "press_m = -0.004", "press_m", "> 0"),
-        (
-            "press_m = 0.004",
-            "press_m = 0.004, hold_s = -1.0",
-            "hold_s",
-            ">= 0",
-        ),
+        ("hold_s = 8.0", "hold_s = -1.0", "hold_s", ">= 0"),
     ] {
         assert!(line.contains(from), "{from}");
         let broken = shipped.replacen(line, &line.replacen(from, to, 1), 1);

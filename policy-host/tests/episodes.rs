@@ -268,12 +268,12 @@ fn with_the_pose_known_a_touch_stops_the_peg_at_the_face() {
     }
 }
 
-/// `peg-in-hole-search.toml` with its insert target moved by (dx, dy) m and turned by `yaw`
+/// `peg-in-hole-guarded.toml` with its insert target moved by (dx, dy) m and turned by `yaw`
 /// rad in the part's frame, as a belief's mode that far off would place it, with or without
-/// the target's search (without, it is `peg-in-hole-guarded.toml`'s insert). Parsed as if
-/// beside the shipped tasks, so that the robot's path resolves.
+/// the target's search. Parsed as if beside the shipped tasks, so that the robot's path
+/// resolves.
 fn guarded_with_insert_off(dx: f64, dy: f64, yaw: f64, search: bool) -> Task {
-    let text = std::fs::read_to_string(tasks_dir().join("peg-in-hole-search.toml")).unwrap();
+    let text = std::fs::read_to_string(tasks_dir().join("peg-in-hole-guarded.toml")).unwrap();
     let insert = "pose = { xyz_m = [0.0, 0.0, 0.005], rpy_rad = [0.0, 3.141592653589793, 0.0] }";
     let moved = format!(
         "pose = {{ xyz_m = [{dx}, {dy}, 0.005], rpy_rad = [0.0, 3.141592653589793, {yaw}] }}"
@@ -288,7 +288,7 @@ fn guarded_with_insert_off(dx: f64, dy: f64, yaw: f64, search: bool) -> Task {
             .to_string();
         text = text.replacen(&format!("{line}\n"), "", 1);
     }
-    let path = tasks_dir().join("peg-in-hole-search-insert-off.toml");
+    let path = tasks_dir().join("peg-in-hole-guarded-insert-off.toml");
     let task = Task::parse(&text, &path).expect("the edited task");
     assert_eq!(task.controllers.targets[1].search.is_some(), search);
     task
