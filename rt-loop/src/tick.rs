@@ -387,9 +387,9 @@ impl Cycle {
         if choice.n_controllers as usize != expected {
             return Err(Fallback::ChoiceOutOfRange { index });
         }
-        let index = self
-            .held_by_search(&belief, state.header.stamp_ns)
-            .unwrap_or(index);
+        if let Some(held) = self.held_by_search(&belief, state.header.stamp_ns) {
+            return Ok(held);
+        }
         let target = self
             .grid
             .target(&belief, index)
@@ -397,14 +397,14 @@ impl Cycle {
         Ok((index, target))
     }
 
-    /// The controller whose search still holds the choice: one whose search's clock has run for
-    /// less than its `hold_s` keeps running whatever the latest choice says, so that a choice
-    /// that flips away after a decision or two does not cut a search short.
-    fn held_by_search(&self, belief: &Belief, stamp_ns: u64) -> Option<u32> {
+    /// The controller, with its target, whose search still holds the choice: one whose search's
+    /// clock has run for less than its `hold_s` keeps running whatever the latest choice says,
+    /// so that a choice that flips away after a decision or two does not cut a search short.
+    fn held_by_search(&self, belief: &Belief, stamp_ns: u64) -> Option<Selection> {
         let (index, since_ns) = self.search_since?;
-        let search = self.grid.target(belief, index).ok()?.search?;
+        let target = self.grid.target(belief, index).ok()?;
         let searching_s = stamp_ns.saturating_sub(since_ns) as f64 * 1e-9;
-        (searching_s < search.hold_s).then_some(index)
+        (searching_s < target.search?.hold_s).then_some((index, target))
     }
 
     /// Builds and solves the Cartesian controller's QP at the reference, toward this cycle's goal
