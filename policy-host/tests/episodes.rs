@@ -8,6 +8,7 @@ use policy_host::episode::goal::marginal_entropy_bound;
 use policy_host::episode::{
     Chooser, Decision, EpisodeRunner, Observability, Outcome, RunnerSettings,
 };
+use policy_host::features::{FeatureLayout, POSITION_SCALE_M};
 use policy_host::policy::PolicyError;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -274,9 +275,9 @@ fn with_the_pose_known_a_touch_stops_the_peg_at_the_face() {
 /// resolves.
 fn guarded_with_insert_off(dx: f64, dy: f64, yaw: f64, search: bool) -> Task {
     let text = std::fs::read_to_string(tasks_dir().join("peg-in-hole-guarded.toml")).unwrap();
-    let insert = "pose = { xyz_m = [0.0, 0.0, 0.005], rpy_rad = [0.0, 3.141592653589793, 0.0] }";
+    let insert = "pose = { xyz_m = [0.0, 0.0, 0.0], rpy_rad = [0.0, 3.141592653589793, 0.0] }";
     let moved = format!(
-        "pose = {{ xyz_m = [{dx}, {dy}, 0.005], rpy_rad = [0.0, 3.141592653589793, {yaw}] }}"
+        "pose = {{ xyz_m = [{dx}, {dy}, 0.0], rpy_rad = [0.0, 3.141592653589793, {yaw}] }}"
     );
     assert_eq!(text.matches(insert).count(), 1, "the shipped insert target");
     let mut text = text.replacen(insert, &moved, 1);
@@ -349,5 +350,89 @@ fn a_search_held_for_its_hold_s_outlasts_a_choice_that_flips_away() {
             assert_eq!(episode.outcome, Outcome::Timeout, "not held");
             assert_eq!(inserts, 2, "{:?}", episode.actions);
         }
+    }
+}
+
+/// Inserts at the belief's component whose mean lies furthest in y from the part's true
+/// position (given as a feature): the prior's other mode.
+struct InsertAtTheOtherMode {
+    layout: FeatureLayout,
+    true_y_feature: f32,
+}
+
+impl Chooser for InsertAtTheOtherMode {
+    fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
+        // A component's object position follows its heft and mean joints (features.rs).
+        let y_offset = 1 + self.layout.n_joints + 1;
+        let off = |c: &[f32]| (c[y_offset] - self.true_y_feature).abs();
+        let other = decision
+            .features
+            .chunks_exact(self.layout.per_component())
+            .enumerate()
+            .max_by(|(_, a), (_, b)| off(a).total_cmp(&off(b)))
+            .map_or(0, |(k, _)| k);
+        let insert = 1;
+        Ok(other * decision.n_controllers / self.layout.n_components + insert)
+    }
+}
+
+/// The heft of the last decision's modes more than 3 cm from the part's true position.
+fn heft_away_from_the_part(episode: &policy_host::episode::Episode) -> f64 {
+    let last = episode.trace.last().unwrap();
+    last.modes
+        .iter()
+        .filter(|m| m.object.planar_distance_m(&last.object_true) > 0.03)
+        .map(|m| m.heft)
+        .sum()
+}
+
+/// Inserts at the prior's other mode, 8 cm beside the part, for at most `decisions` decisions
+/// in `task`: the outcome and the heft the filter keeps away from the part at the end.
+fn insert_beside_the_part(mut task: Task, seed: u64, decisions: u32) -> (Outcome, f64) {
+    task.episode.max_actions = 1;
+    let mut runner = EpisodeRunner::new(&task, settings(Observability::Partial, 100)).unwrap();
+    let layout = *runner.layout();
+    let truth = runner.run(seed, &mut Script(vec![0], 0)).unwrap().trace[0].object_true;
+    let reference_y_m = layout.pose_world_reference.translation.y;
+    let true_y_feature = ((truth.xyz_m[1] - reference_y_m) / POSITION_SCALE_M) as f32;
+    task.episode.max_actions = decisions;
+    let mut runner = EpisodeRunner::new(&task, settings(Observability::Partial, 100)).unwrap();
+    let mut chooser = InsertAtTheOtherMode {
+        layout,
+        true_y_feature,
+    };
+    let episode = runner.run(seed, &mut chooser).unwrap();
+    (episode.outcome, heft_away_from_the_part(&episode))
+}
+
+#[test]
+fn the_holes_floor_tells_a_peg_in_it_from_a_peg_beside_the_part() {
+    // Partial observability with the guarded task's two modes 8 cm apart, narrowed to 2 mm so
+    // that the peg inserted at the mode the part is not in lands on the table beside it.
+    // - With a hole through to the table, the peg would be down at the table in that mode's
+    //   hole as well: the mode lives on (0.38 to 0.58 of the heft on seeds 0..10), and the
+    //   chooser keeps inserting beside the part until the episode ends.
+    // - With the floor, the peg would stop 1.5 cm up there: the filter drops the mode, and the
+    //   next "other" component is at the part, where the insert succeeds (in 9 to 13
+    //   decisions).
+    let text = std::fs::read_to_string(tasks_dir().join("peg-in-hole-guarded.toml")).unwrap();
+    let spread = "xyz_sigma_m = [0.015, 0.015, 0.0]\nrotvec_sigma_rad = [0.0, 0.0, 0.05]";
+    assert_eq!(text.matches(spread).count(), 2, "the shipped prior");
+    let narrow = text.replace(
+        spread,
+        "xyz_sigma_m = [0.002, 0.002, 0.0]\nrotvec_sigma_rad = [0.0, 0.0, 0.01]",
+    );
+    let floor = "[[object.part]]\nshape = { type = \"box\", half_extents_m = [0.025, 0.025, 0.0075] }\npose = { xyz_m = [0.0, 0.0, 0.0075] }\n";
+    assert_eq!(narrow.matches(floor).count(), 1, "the shipped floor");
+    let path = tasks_dir().join("peg-in-hole-guarded-narrow.toml");
+    let floored = Task::parse(&narrow, &path).unwrap();
+    let through = Task::parse(&narrow.replacen(floor, "", 1), &path).unwrap();
+    assert_eq!(through.object.parts.len() + 1, floored.object.parts.len());
+    for seed in 0..3 {
+        let (outcome, _) = insert_beside_the_part(floored.clone(), seed, 16);
+        assert_eq!(outcome, Outcome::Success, "floored, seed {seed}");
+        let (outcome, away) = insert_beside_the_part(through.clone(), seed, 16);
+        assert_eq!(outcome, Outcome::Timeout, "through, seed {seed}");
+        assert!(away > 0.3, "through, seed {seed}: {away} of the heft away");
     }
 }
