@@ -439,8 +439,20 @@ fn non_finite_and_out_of_limit_commands_never_reach_the_robot() {
     assert_clean_protocol(&report);
     let c = outcome.summary.counters;
     let active = report.messages_in(SessionState::CommandingActive);
-    assert!(c.commands_refused >= active / 5 - 2, "{c:?}");
-    assert!(c.position_clamped >= active / 7 - active / 35 - 2, "{c:?}");
+    // Every 5th answer is non-finite and every 7th out of limits. On a loaded machine some
+    // answers come late, and a late answer is held without a look; lateness does not depend on
+    // the answer, so at most about half the late ones (a fifth, on average) were bad.
+    let in_time = outcome.summary.session.fresh_commands + c.commands_refused;
+    assert!(
+        4 * in_time >= 3 * active,
+        "{in_time} of {active} answers in time"
+    );
+    let late = active - in_time.min(active);
+    assert!(c.commands_refused >= active / 5 - late / 2 - 2, "{c:?}");
+    assert!(
+        c.position_clamped >= active / 7 - active / 35 - late / 2 - 2,
+        "{c:?}"
+    );
     // Each bad set-point was replaced by a hold; none came in a row to the limit.
     assert_eq!(outcome.summary.fault, None);
     assert_eq!(report.commands_in_active, active);
