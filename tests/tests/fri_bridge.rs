@@ -448,9 +448,10 @@ fn non_finite_and_out_of_limit_commands_never_reach_the_robot() {
         "{in_time} of {active} answers in time"
     );
     let late = active - in_time.min(active);
-    assert!(c.commands_refused >= active / 5 - late / 2 - 2, "{c:?}");
+    let at_least = |bad: u64| bad.saturating_sub(late / 2 + 2);
+    assert!(c.commands_refused >= at_least(active / 5), "{c:?}");
     assert!(
-        c.position_clamped >= active / 7 - active / 35 - late / 2 - 2,
+        c.position_clamped >= at_least(active / 7 - active / 35),
         "{c:?}"
     );
     // Each bad set-point was replaced by a hold; none came in a row to the limit.
