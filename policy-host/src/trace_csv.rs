@@ -4,11 +4,15 @@
 //!
 //! Columns: `method, seed, outcome, decision, time_s, controller, mode, target, object_x_m,
 //! object_y_m, object_yaw_rad, pushed_m, tcp_x_m, tcp_y_m, tcp_z_m, nearest_mode_error_m,
-//! entropy_nat, ess`, then `heft, x_m, y_m, yaw_rad` for each mode (`mode0_heft, ...`), then
+//! entropy_nat, ess, best_chi2_mean, reseeded`, then `heft, x_m, y_m, yaw_rad` for each mode
+//! (`mode0_heft, ...`), then
 //! the chooser's Q-value of each controller (`q0, q1, ...`; empty for random switching, and
 //! beyond its own controllers for DQN+MLE, which has one mode). The row of the last observation
 //! has an empty controller and no Q-values: no choice followed it. `pushed_m` is the object's
-//! distance in the table plane from where it started.
+//! distance in the table plane from where it started. `best_chi2_mean` is the mean, over the
+//! steps since the decision before, of the best particle's χ² over the joints (how well the
+//! likeliest hypothesis explained the encoders; `NaN` without a filter), and
+//! `reseeded` the particles drawn anew from the prior in those steps.
 
 use std::fmt::Write;
 use std::io::Write as _;
@@ -58,7 +62,8 @@ impl TraceFile {
 pub fn header(columns: Columns) -> String {
     let mut out = String::from(
         "method,seed,outcome,decision,time_s,controller,mode,target,object_x_m,object_y_m,\
-         object_yaw_rad,pushed_m,tcp_x_m,tcp_y_m,tcp_z_m,nearest_mode_error_m,entropy_nat,ess",
+         object_yaw_rad,pushed_m,tcp_x_m,tcp_y_m,tcp_z_m,nearest_mode_error_m,entropy_nat,ess,\
+         best_chi2_mean,reseeded",
     );
     for m in 0..columns.modes {
         let _ = write!(out, ",mode{m}_heft,mode{m}_x_m,mode{m}_y_m,mode{m}_yaw_rad");
@@ -133,7 +138,7 @@ impl Row<'_> {
         let _ = write!(
             out,
             "{},{},{},{},{:.3},{controller},{mode},\"{target}\",{:.5},{:.5},{:.4},{pushed_m:.5},\
-             {:.5},{:.5},{:.5},{error},{:.3},{:.1}",
+             {:.5},{:.5},{:.5},{error},{:.3},{:.1},{:.3},{}",
             self.method,
             self.episode.seed,
             outcome_name(self.episode.outcome),
@@ -147,6 +152,8 @@ impl Row<'_> {
             t.tcp_m[2],
             t.entropy_upper_bound_nat,
             t.effective_sample_size,
+            t.filter_fit.best_chi2_mean,
+            t.filter_fit.reseeded,
         );
         for m in 0..columns.modes {
             match t.modes.get(m) {
@@ -185,6 +192,7 @@ pub fn outcome_name(outcome: Outcome) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::episode::FilterFit;
     use crate::episode::trace::{ModeTrace, PlanarPose};
 
     fn planar(x: f64, y: f64) -> PlanarPose {
@@ -205,6 +213,10 @@ mod tests {
             }],
             entropy_upper_bound_nat: -3.0,
             effective_sample_size: 250.0,
+            filter_fit: FilterFit {
+                best_chi2_mean: 7.25,
+                reseeded: 75,
+            },
             q_values,
         }
     }
@@ -254,6 +266,7 @@ mod tests {
         assert_eq!(last[5], "", "no choice follows the last observation");
         assert_eq!(last[11], "0.10000", "pushed 10 cm from the start");
         assert_eq!(last[15], "0.10000", "the one mode is 10 cm from the truth");
+        assert_eq!(&last[18..20], &["7.250", "75"], "the filter's fit");
         assert_eq!(&last[last.len() - 7..], &["", "", "", "", "", "", ""]);
     }
 }

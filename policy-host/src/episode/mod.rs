@@ -29,7 +29,7 @@ mod observe;
 pub mod trace;
 
 pub use chooser::{Chooser, Decision};
-pub use observe::Observability;
+pub use observe::{FilterFit, Observability};
 pub use trace::DecisionTrace;
 
 /// Settings of the runner beyond the task.
@@ -343,7 +343,8 @@ impl Run {
             pose_world_object: &runner.world.object_pose(),
         };
         self.observations.push(features);
-        self.trace.push(self.trace_now(runner, &belief));
+        let trace = self.trace_now(runner, &belief);
+        self.trace.push(trace);
         if goal::goal_margin(&runner.goal, &inputs) < 0.0 {
             return Ok(Some(Outcome::Success));
         }
@@ -375,14 +376,17 @@ impl Run {
         Ok(None)
     }
 
-    /// The ground truth and the controllers' modes now.
-    fn trace_now(&self, runner: &EpisodeRunner, belief: &Belief) -> DecisionTrace {
-        DecisionTrace::new(
+    /// The ground truth and the controllers' modes now, and the filter's fit since the last
+    /// decision.
+    fn trace_now(&mut self, runner: &EpisodeRunner, belief: &Belief) -> DecisionTrace {
+        let mut trace = DecisionTrace::new(
             self.seq as f64 * runner.world.dt_s(),
             &runner.world.object_pose(),
             &runner.robot.forward(&runner.world.robot_q()).pose_world_tcp,
             &self.observer.controller_belief(belief),
-        )
+        );
+        trace.filter_fit = self.observer.take_fit();
+        trace
     }
 
     fn finish(mut self, runner: &EpisodeRunner, outcome: Outcome) -> Episode {
@@ -394,7 +398,8 @@ impl Run {
                 .unwrap_or_else(|| vec![0.0; runner.feature_len()]);
             self.observations.push(last);
             if let Some(belief) = self.belief {
-                self.trace.push(self.trace_now(runner, &belief));
+                let trace = self.trace_now(runner, &belief);
+                self.trace.push(trace);
             }
         }
         Episode {

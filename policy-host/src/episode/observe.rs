@@ -56,6 +56,26 @@ pub(super) struct Observer {
     layout: FeatureLayout,
     /// The point of the full and MLE settings: joints and object pose.
     point: (Vec<f64>, Isometry3<f64>),
+    /// How well the particles explained the measurements since the last `take_fit`.
+    fit: FitSums,
+}
+
+/// How well the filter's particles explained the measurements over some steps: the mean of the
+/// best particle's χ² over the joints (NaN without a filter, or over no steps) and the
+/// particles drawn anew from the prior.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FilterFit {
+    /// The mean best χ².
+    pub best_chi2_mean: f64,
+    /// Particles re-seeded.
+    pub reseeded: usize,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct FitSums {
+    best_chi2: f64,
+    steps: u32,
+    reseeded: usize,
 }
 
 impl Observer {
@@ -74,6 +94,7 @@ impl Observer {
             filter,
             layout,
             point: (vec![0.0; layout.n_joints], Isometry3::identity()),
+            fit: FitSums::default(),
         })
     }
 
@@ -98,7 +119,23 @@ impl Observer {
         if self.observability == Observability::Mle {
             self.point = maximum_likelihood(filter);
         }
+        self.fit.best_chi2 += report.best_chi2;
+        self.fit.steps += 1;
+        self.fit.reseeded += report.reseeded;
         Ok(report.belief)
+    }
+
+    /// How well the particles explained the measurements since the last call.
+    pub(super) fn take_fit(&mut self) -> FilterFit {
+        let sums = std::mem::take(&mut self.fit);
+        FilterFit {
+            best_chi2_mean: if sums.steps == 0 {
+                f64::NAN
+            } else {
+                sums.best_chi2 / f64::from(sums.steps)
+            },
+            reseeded: sums.reseeded,
+        }
     }
 
     /// The belief the controllers are built on.

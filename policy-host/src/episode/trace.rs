@@ -6,6 +6,8 @@
 use nalgebra::Isometry3;
 use shm_types::Belief;
 
+use super::observe::FilterFit;
+
 /// A pose reduced to what the benchmark tasks vary: position and yaw about world z.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlanarPose {
@@ -55,6 +57,8 @@ pub struct DecisionTrace {
     pub entropy_upper_bound_nat: f64,
     /// Its effective sample size before resampling.
     pub effective_sample_size: f64,
+    /// How well the particles explained the measurements since the decision before.
+    pub filter_fit: FilterFit,
     /// The chooser's Q-values at this decision, one per controller; empty for a chooser
     /// without them (random switching) and after the last decision.
     pub q_values: Vec<f32>,
@@ -83,6 +87,7 @@ impl DecisionTrace {
                 .collect(),
             entropy_upper_bound_nat: controller_belief.entropy_upper_bound_nat,
             effective_sample_size: controller_belief.effective_sample_size,
+            filter_fit: FilterFit::default(),
             q_values: Vec::new(),
         }
     }
@@ -129,6 +134,7 @@ mod tests {
             modes: vec![mode(0.6, -0.04), mode(0.63, 0.0)],
             entropy_upper_bound_nat: 0.0,
             effective_sample_size: 1.0,
+            filter_fit: FilterFit::default(),
             q_values: Vec::new(),
         };
         assert!((trace.nearest_mode_error_m().unwrap() - 0.05).abs() < 1e-12);
