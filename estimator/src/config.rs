@@ -51,8 +51,17 @@ pub struct EstimatorConfig {
     /// The best particle's χ² (normalised squared residual over the joints) above which the
     /// likelihood is degenerate: no particle explains the measurement.
     pub degenerate_chi2: f64,
-    /// On a degenerate likelihood, this fraction of the particles is drawn anew from the prior.
+    /// On a degenerate likelihood, or a lasting inconsistency, this fraction of the particles is
+    /// drawn anew from the prior.
     pub reseed_fraction: f64,
+    /// A lasting inconsistency: the best particle's χ², averaged over the last
+    /// `inconsistency_fast_steps`, has risen this far above its average over the last
+    /// `inconsistency_slow_steps` (`consistency.rs`); `inf` turns the check off.
+    pub inconsistency_rise_chi2: f64,
+    /// The fast average's window (steps; 400 is 2 s at 200 Hz).
+    pub inconsistency_fast_steps: u32,
+    /// The slow average's window (steps).
+    pub inconsistency_slow_steps: u32,
     /// Seed of the filter's random streams.
     pub seed: u64,
     /// Records behind the newest that are still propagated one by one when the estimator falls
@@ -88,6 +97,9 @@ impl Default for EstimatorConfig {
             starvation_ess_fraction: 0.05,
             degenerate_chi2: 41.0,
             reseed_fraction: 0.25,
+            inconsistency_rise_chi2: 0.75,
+            inconsistency_fast_steps: 400,
+            inconsistency_slow_steps: 12_000,
             seed: 1,
             max_catch_up: 3,
             threads: 1,
@@ -147,7 +159,9 @@ impl EstimatorConfig {
     pub fn check(&self) -> Result<(), InvalidField> {
         let fraction = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(&'static str, bool, &'static str); 14] = [
+        let windows = self.inconsistency_fast_steps > 0
+            && self.inconsistency_fast_steps < self.inconsistency_slow_steps;
+        let checks: [(&'static str, bool, &'static str); 17] = [
             (
                 "threads",
                 (1..=64).contains(&self.threads),
@@ -218,6 +232,21 @@ impl EstimatorConfig {
                 fraction(self.reseed_fraction),
                 "a fraction in [0, 1]",
             ),
+            (
+                "inconsistency_rise_chi2",
+                self.inconsistency_rise_chi2 > 0.0,
+                "a χ² > 0 (inf: no check)",
+            ),
+            (
+                "inconsistency_fast_steps",
+                windows,
+                "a count > 0 below `inconsistency_slow_steps`",
+            ),
+            (
+                "inconsistency_slow_steps",
+                windows,
+                "a count above `inconsistency_fast_steps`",
+            ),
         ];
         if let Some(&(field, _, expected)) = checks.iter().find(|(_, ok, _)| !ok) {
             return Err(InvalidField { field, expected });
@@ -240,5 +269,15 @@ impl EstimatorConfig {
             });
         }
         Ok(())
+    }
+
+    /// The lasting-inconsistency monitor's settings.
+    pub fn consistency(&self) -> crate::consistency::ConsistencySettings {
+        crate::consistency::ConsistencySettings {
+            rise_chi2: self.inconsistency_rise_chi2,
+            fast_steps: self.inconsistency_fast_steps,
+            slow_steps: self.inconsistency_slow_steps,
+            clip_chi2: self.degenerate_chi2,
+        }
     }
 }

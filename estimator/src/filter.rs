@@ -16,6 +16,11 @@
 //! equal the threshold, so the weights still rank the particles instead of all underflowing),
 //! and re-seeding (on degeneracy, the `reseed_fraction` least likely particles are drawn anew
 //! from the prior). Each is reported in the belief's flags.
+//!
+//! A belief with no particle near the truth need not be degenerate in any one step: the best χ²
+//! may stay a few units above what it was, step after step. The same re-seeding answers such a
+//! lasting inconsistency, which a fast and a slow mean of the best χ² tell (`consistency.rs`;
+//! flagged `INCONSISTENT`).
 
 use model::{JointVector, RobotModel, Task, TaskError};
 use rand::SeedableRng;
@@ -25,6 +30,7 @@ use sim::{Setpoint, WorldState};
 
 use crate::belief::{BeliefContext, to_belief};
 use crate::config::EstimatorConfig;
+use crate::consistency::ConsistencyMonitor;
 use crate::gmm::em::{EmFitter, EmSettings};
 use crate::gmm::{Linear, Sample};
 use crate::motion::{MotionModel, StepCounts, mix};
@@ -85,6 +91,8 @@ pub struct FilterCounters {
     pub starved_steps: u64,
     /// Steps with a degenerate likelihood.
     pub degenerate_steps: u64,
+    /// Steps that ended a lasting inconsistency by re-seeding.
+    pub inconsistent_steps: u64,
     /// Re-initialisations (episode starts, gaps in the records).
     pub reinitialisations: u64,
 }
@@ -108,6 +116,7 @@ pub struct ParticleFilter {
     belief_seq: u64,
     previous: Option<Belief>,
     previous_gmm: Option<crate::gmm::Gmm>,
+    consistency: ConsistencyMonitor,
     counters: FilterCounters,
 }
 
@@ -132,6 +141,7 @@ impl ParticleFilter {
             belief_seq: 0,
             previous: None,
             previous_gmm: None,
+            consistency: ConsistencyMonitor::default(),
             counters: FilterCounters::default(),
             task: task.clone(),
             robot,
@@ -181,9 +191,18 @@ impl ParticleFilter {
         }
         let (best_chi2, degenerate) = self.weight(&q_measured);
         let mut reseeded = 0;
+        let inconsistent = self
+            .consistency
+            .observe(best_chi2, &self.config.consistency());
         if degenerate {
             flags |= BeliefFlags::LIKELIHOOD_DEGENERATE;
             self.counters.degenerate_steps += 1;
+        }
+        if inconsistent {
+            flags |= BeliefFlags::INCONSISTENT;
+            self.counters.inconsistent_steps += 1;
+        }
+        if degenerate || inconsistent {
             reseeded = self.reseed();
         }
         let ess = resample::normalise(&mut self.particles);
@@ -265,6 +284,7 @@ impl ParticleFilter {
         self.episode = Some(episode);
         self.previous = None;
         self.previous_gmm = None;
+        self.consistency.reset();
         self.counters.reinitialisations += 1;
     }
 

@@ -186,7 +186,9 @@ impl EstimatorProcess {
         self.counters.beliefs += 1;
         if self.counters.beliefs.is_multiple_of(40) {
             let state = if belief.flags
-                & (BeliefFlags::STARVATION | BeliefFlags::LIKELIHOOD_DEGENERATE)
+                & (BeliefFlags::STARVATION
+                    | BeliefFlags::LIKELIHOOD_DEGENERATE
+                    | BeliefFlags::INCONSISTENT)
                 != 0
             {
                 ProcessState::Degraded

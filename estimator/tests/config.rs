@@ -84,6 +84,32 @@ fn the_check_names_the_field_whatever_the_source() {
 }
 
 #[test]
+fn the_inconsistency_check_needs_a_rise_and_a_fast_window_inside_the_slow_one() {
+    let with = |rise: f64, fast: u32, slow: u32| {
+        EstimatorConfig {
+            inconsistency_rise_chi2: rise,
+            inconsistency_fast_steps: fast,
+            inconsistency_slow_steps: slow,
+            ..EstimatorConfig::default()
+        }
+        .check()
+        .map_err(|e| e.field)
+    };
+    assert_eq!(with(f64::INFINITY, 400, 4000), Ok(()), "inf turns it off");
+    assert_eq!(with(0.0, 400, 4000), Err("inconsistency_rise_chi2"));
+    assert_eq!(with(f64::NAN, 400, 4000), Err("inconsistency_rise_chi2"));
+    assert_eq!(with(1.0, 0, 4000), Err("inconsistency_fast_steps"));
+    assert_eq!(with(1.0, 4000, 4000), Err("inconsistency_fast_steps"));
+    let dir = std::env::temp_dir().join(format!("estcfg-off{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("off.toml");
+    std::fs::write(&path, "[estimator]\ninconsistency_rise_chi2 = inf\n").unwrap();
+    let off = EstimatorConfig::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(off.inconsistency_rise_chi2, f64::INFINITY);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn the_command_line_names_the_flag_that_set_a_field_out_of_range() {
     use estimator::cli::Cli;
     let check = |list: &[&str]| {

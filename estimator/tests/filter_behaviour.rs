@@ -5,6 +5,8 @@ mod common;
 use common::TouchRun;
 use estimator::{EstimatorConfig, ParticleFilter, Rejection};
 use proptest::prelude::*;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use shm_types::StepRecord;
 use sim::Setpoint;
 
@@ -160,5 +162,114 @@ proptest! {
         if let Ok(report) = filter.step(&record) {
             prop_assert!(report.belief.validate().is_ok());
         }
+    }
+}
+
+/// The guarded PEG-IN-HOLE task's part drawn from its prior with `seed`, and a filter whose
+/// prior puts it `offset_y_m` beside that, 1 mm wide, so that no particle is near the truth
+/// and re-seeding cannot find it either. The peg goes down where the filter believes the hole
+/// is, after 6 s above it, and rests there for 6 s: on the floor of the hole in every particle, 15 mm up, but on
+/// the table in truth. Returns each step's flags and the filter's counters.
+fn a_peg_set_down_beside_the_part(
+    seed: u64,
+    offset_y_m: f64,
+    inconsistency_rise_chi2: f64,
+) -> (Vec<u32>, estimator::filter::FilterCounters) {
+    let task = model::Task::load(
+        &std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../assets/tasks/peg-in-hole-guarded.toml"),
+    )
+    .unwrap();
+    let mut world = sim::World::new(&task).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let truth = sim::prior::sample_object_pose(&task.prior, &mut rng);
+    world.reset(&truth, &mut rng);
+    let believed = [truth.translation.x, truth.translation.y + offset_y_m];
+    let mut filter_task = task.clone();
+    filter_task.prior.modes = vec![model::task::PriorModeSpec {
+        weight: 1.0,
+        mean: model::task::PoseSpec {
+            xyz_m: [believed[0], believed[1], truth.translation.z],
+            rpy_rad: [0.0, 0.0, truth.rotation.euler_angles().2],
+        },
+        xyz_sigma_m: [0.001, 0.001, 0.0],
+        rotvec_sigma_rad: [0.0, 0.0, 0.005],
+    }];
+    let config = EstimatorConfig {
+        particles: 40,
+        inconsistency_rise_chi2,
+        ..EstimatorConfig::default()
+    };
+    let mut filter = ParticleFilter::new(&filter_task, config).unwrap();
+    let yaw = truth.rotation.euler_angles().2;
+    let down_at = |z: f64| {
+        let mut pose = common::tool_down_at([believed[0], believed[1], z]);
+        pose.rotation = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, yaw) * pose.rotation;
+        pose
+    };
+    let robot = world.robot().clone();
+    let start = world.robot_q();
+    let above = robot.inverse_kinematics(&down_at(0.12), &start).unwrap();
+    let down = robot.inverse_kinematics(&down_at(0.0), &above).unwrap();
+    let dt = world.dt_s();
+    let mut setpoints = Vec::new();
+    for (from, to, duration_s, hold_s) in [(start, above, 2.0, 6.0), (above, down, 2.0, 6.0)] {
+        let steps = ((duration_s + hold_s) / dt).round() as usize;
+        setpoints
+            .extend((1..=steps).map(|k| common::quintic(&from, &to, duration_s, k as f64 * dt)));
+    }
+    let mut flags = Vec::new();
+    for (k, setpoint) in setpoints.iter().enumerate() {
+        let record = common::record_of(&task, &world, k as u64 + 1, setpoint, &mut rng);
+        flags.push(filter.step(&record).unwrap().belief.flags);
+        world.step(setpoint, &mut rng);
+    }
+    (flags, *filter.counters())
+}
+
+#[test]
+fn a_lasting_misfit_no_single_step_shows_is_caught_and_re_seeded() {
+    use shm_types::BeliefFlags;
+    let flagged = |flags: &[u32], bit: u32| flags.iter().filter(|f| *f & bit != 0).count();
+    let on = EstimatorConfig::default().inconsistency_rise_chi2;
+    // Seed 10000025 of the evaluation ended so: the peg on the table 75 mm from the part,
+    // every particle's part under it, for the last 16 decisions.
+    for seed in [1, 2] {
+        let (flags, counters) = a_peg_set_down_beside_the_part(seed, 0.08, f64::INFINITY);
+        assert_eq!(
+            counters.degenerate_steps, 0,
+            "seed {seed}: a single step showed it"
+        );
+        assert_eq!(
+            flagged(&flags, BeliefFlags::INCONSISTENT),
+            0,
+            "seed {seed}: check off"
+        );
+        let (flags, counters) = a_peg_set_down_beside_the_part(seed, 0.08, on);
+        let first = flags
+            .iter()
+            .position(|f| f & BeliefFlags::INCONSISTENT != 0)
+            .unwrap_or_else(|| panic!("seed {seed}: never caught"));
+        println!(
+            "seed {seed}: caught at step {first}, {} times in {} steps",
+            counters.inconsistent_steps,
+            flags.len()
+        );
+        assert_eq!(
+            counters.inconsistent_steps as usize,
+            flagged(&flags, BeliefFlags::INCONSISTENT)
+        );
+        // Caught only once the peg is down (after 9.5 s), not while it moves freely.
+        assert!(
+            first > 1900,
+            "seed {seed}: caught at step {first}, before the peg was down"
+        );
+    }
+    // Believed where it is, the same moves (the peg in the hole, on its floor) are never
+    // flagged.
+    for seed in [1, 2] {
+        let (flags, counters) = a_peg_set_down_beside_the_part(seed, 0.0, on);
+        assert_eq!(counters.inconsistent_steps, 0, "seed {seed}: a false alarm");
+        assert_eq!(flagged(&flags, BeliefFlags::INCONSISTENT), 0);
     }
 }

@@ -136,6 +136,8 @@ pub struct FilterOverrides {
     pub roughening: Option<f64>,
     /// Liu–West shrinkage before the jitter (`EstimatorConfig::roughening_shrinks`).
     pub roughening_shrinks: Option<bool>,
+    /// The lasting-inconsistency check (`EstimatorConfig::inconsistency_rise_chi2`).
+    pub inconsistency_rise_chi2: Option<f64>,
 }
 
 impl FilterOverrides {
@@ -149,6 +151,9 @@ impl FilterOverrides {
             roughening_shrinks: self
                 .roughening_shrinks
                 .unwrap_or(defaults.roughening_shrinks),
+            inconsistency_rise_chi2: self
+                .inconsistency_rise_chi2
+                .unwrap_or(defaults.inconsistency_rise_chi2),
             ..defaults
         }
     }

@@ -22,9 +22,16 @@ impl BeliefFlags {
     pub const SKIPPED_INPUT: u32 = 1 << 2;
     /// The particle set was re-seeded (from the prior or around the measurement).
     pub const REINITIALISED: u32 = 1 << 3;
+    /// The measurements have lately fitted the best particle worse than they used to (a
+    /// lasting inconsistency, no single step degenerate): part of the set was drawn anew from
+    /// the prior.
+    pub const INCONSISTENT: u32 = 1 << 4;
     /// Every defined bit.
-    pub const ALL: u32 =
-        Self::STARVATION | Self::LIKELIHOOD_DEGENERATE | Self::SKIPPED_INPUT | Self::REINITIALISED;
+    pub const ALL: u32 = Self::STARVATION
+        | Self::LIKELIHOOD_DEGENERATE
+        | Self::SKIPPED_INPUT
+        | Self::REINITIALISED
+        | Self::INCONSISTENT;
 }
 
 /// One Gaussian component over the configuration [robot joints, object position, object

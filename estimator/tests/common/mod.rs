@@ -102,30 +102,42 @@ impl TouchRun {
     /// The record of the next step: the measured state and the command that will be applied.
     pub fn record(&mut self, setpoint: &Setpoint) -> StepRecord {
         self.seq += 1;
-        let stamp = StateStamp {
-            seq: self.seq,
-            stamp_ns: self.seq * 5_000_000,
-            episode: 1,
-        };
-        let sigma = self.task.encoder.sigma_rad();
-        let state = measure::joint_state(&self.world, stamp, sigma, None, &mut self.rng).unwrap();
-        let dof = self.world.robot().dof();
-        let command = JointCommand::new(
-            self.seq,
-            &state,
-            CommandMode::Track,
-            &setpoint.q_rad.as_slice()[..dof],
-            &setpoint.qd_rad_s.as_slice()[..dof],
-            &setpoint.qdd_rad_s2.as_slice()[..dof],
-        )
-        .unwrap();
-        StepRecord::new(&state, &command).unwrap()
+        record_of(&self.task, &self.world, self.seq, setpoint, &mut self.rng)
     }
 
     /// Applies `setpoint` to the true world.
     pub fn advance(&mut self, setpoint: &Setpoint) {
         self.world.step(setpoint, &mut self.rng);
     }
+}
+
+/// The record of step `seq` of `world` (measured with the task's encoder noise), with
+/// `setpoint` as its command.
+pub fn record_of(
+    task: &Task,
+    world: &World,
+    seq: u64,
+    setpoint: &Setpoint,
+    rng: &mut ChaCha8Rng,
+) -> StepRecord {
+    let stamp = StateStamp {
+        seq,
+        stamp_ns: seq * 5_000_000,
+        episode: 1,
+    };
+    let sigma = task.encoder.sigma_rad();
+    let state = measure::joint_state(world, stamp, sigma, None, rng).unwrap();
+    let dof = world.robot().dof();
+    let command = JointCommand::new(
+        seq,
+        &state,
+        CommandMode::Track,
+        &setpoint.q_rad.as_slice()[..dof],
+        &setpoint.qd_rad_s.as_slice()[..dof],
+        &setpoint.qdd_rad_s2.as_slice()[..dof],
+    )
+    .unwrap();
+    StepRecord::new(&state, &command).unwrap()
 }
 
 /// A histogram of step times in nanoseconds (1 ns to 60 s, 3 significant digits), for the

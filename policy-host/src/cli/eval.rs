@@ -26,6 +26,9 @@ options:
                              by X times their mixture component's spread [the estimator's]
   --roughening-shrinks BOOL  pull each copy towards its component's mean first (Liu-West),
                              so the jitter keeps the component's spread [the estimator's]
+  --inconsistency-rise X     re-seed part of the filter's particles when the best particle's
+                             chi^2, averaged over 2 s, rises X above its 60 s average; inf
+                             turns the check off [the estimator's]
   --encoder-sigma-scale X    multiply the task's encoder sigma (2 for the paper's 2 sigma_nom) [1]
   --threads N                worker threads [2]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
@@ -86,6 +89,7 @@ impl EvalCli {
                 "--filter-substeps",
                 "--roughening",
                 "--roughening-shrinks",
+                "--inconsistency-rise",
             ],
             USAGE,
         )?;

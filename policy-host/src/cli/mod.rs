@@ -114,12 +114,14 @@ impl Flags {
     }
 
     /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`,
-    /// `--roughening-shrinks`. Their ranges are the estimator's: see [`checked_estimator`].
+    /// `--roughening-shrinks`, `--inconsistency-rise`. Their ranges are the estimator's: see
+    /// [`checked_estimator`].
     pub fn filter_overrides(&self) -> Result<crate::eval::FilterOverrides, String> {
         Ok(crate::eval::FilterOverrides {
             substeps: self.optional("--filter-substeps")?,
             roughening: self.optional("--roughening")?,
             roughening_shrinks: self.optional("--roughening-shrinks")?,
+            inconsistency_rise_chi2: self.optional("--inconsistency-rise")?,
         })
     }
 
@@ -153,6 +155,7 @@ pub fn checked_estimator(
             "particles" => "--particles",
             "solver_iterations" => "--filter-substeps",
             "roughening" => "--roughening",
+            "inconsistency_rise_chi2" => "--inconsistency-rise",
             _ => return e.to_string(),
         };
         format!("{flag}: expected {}", e.expected)

@@ -44,6 +44,9 @@ options:
                              by X times their mixture component's spread [the estimator's]
   --roughening-shrinks BOOL  pull each copy towards its component's mean first (Liu-West),
                              so the jitter keeps the component's spread [the estimator's]
+  --inconsistency-rise X     re-seed part of the filter's particles when the best particle's
+                             chi^2, averaged over 2 s, rises X above its 60 s average; inf
+                             turns the check off [the estimator's]
   --threads N                rollout worker threads [2]
   --seed N                   seed of everything [1]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
@@ -118,6 +121,7 @@ impl TrainCli {
                 "--filter-substeps",
                 "--roughening",
                 "--roughening-shrinks",
+                "--inconsistency-rise",
             ],
             USAGE,
         )?;
