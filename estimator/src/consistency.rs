@@ -5,12 +5,13 @@
 //!
 //! A belief with no particle near the truth need not show it in one step: a peg resting on the
 //! table 15 mm below the floor every particle predicts is about 1° off at the joints, a χ² per
-//! step of a few units against the 41 of `degenerate_chi2`. Sustained over a second, the same
-//! excess is unmistakable. The monitor keeps a fast and a slow running mean of the best
+//! step of a few units against the 41 of `degenerate_chi2`. Sustained over two seconds, the
+//! same excess is unmistakable. The monitor keeps a fast and a slow running mean of the best
 //! particle's χ² over the joints and fires when the fast one rises `rise_chi2` above the slow
 //! one. The slow mean stands for what a consistent hypothesis scores, whatever the encoders'
 //! real noise (in simulation it is the task's σ, a χ² near the joints' count; on a robot far
-//! less), so no expected value is assumed.
+//! less), so no expected value is assumed. The price: a misfit present from the first step is
+//! part of the baseline and is never told.
 
 /// The monitor's settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,7 +49,7 @@ impl ConsistencyMonitor {
     /// Adds one step's best χ²; true when the fast mean has risen `rise_chi2` above the slow
     /// one. It then restarts at the slow mean, so that it fires again only if the excess lasts
     /// another fast window. Each mean is the plain mean of the steps so far until they fill
-    /// its window, and nothing fires before the fast window is full.
+    /// its window: until the fast window is full the two are the same, and nothing fires.
     pub fn observe(&mut self, best_chi2: f64, settings: &ConsistencySettings) -> bool {
         let chi2 = if best_chi2.is_nan() {
             settings.clip_chi2
@@ -62,8 +63,7 @@ impl ConsistencyMonitor {
         };
         update(&mut self.fast_chi2, settings.fast_steps);
         update(&mut self.slow_chi2, settings.slow_steps);
-        let fired =
-            self.steps >= u64::from(settings.fast_steps) && self.rise_chi2() > settings.rise_chi2;
+        let fired = self.rise_chi2() > settings.rise_chi2;
         if fired {
             self.fast_chi2 = self.slow_chi2;
         }
@@ -129,11 +129,9 @@ mod tests {
     }
 
     #[test]
-    fn nothing_fires_before_the_fast_window_is_full() {
+    fn a_misfit_from_the_first_step_is_the_baseline_and_never_fires() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
         let mut monitor = ConsistencyMonitor::default();
-        let fast = settings().fast_steps as usize;
-        let mut chi2 = vec![7.0; fast - 50];
-        chi2.extend(vec![30.0; 40]);
-        assert!(fired_at(&mut monitor, &chi2).is_empty());
+        assert!(fired_at(&mut monitor, &draws(&mut rng, 3.0, 8000)).is_empty());
     }
 }

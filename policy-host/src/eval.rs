@@ -266,13 +266,22 @@ fn margin_phrase(switch_margin: f32) -> String {
     }
 }
 
+/// How the filter's lasting-inconsistency check was set (decision 0018).
+fn inconsistency_phrase(rise_chi2: f64) -> String {
+    if rise_chi2.is_finite() {
+        format!("re-seeding when the best χ² rises {rise_chi2} above its mean")
+    } else {
+        "no lasting-inconsistency check".to_string()
+    }
+}
+
 /// The results as Markdown, in the layout of the paper's Tables I and II.
 pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
     let mut out = format!(
         "## {} — {}\n\n{} episodes per method on seeds {}..={}, {} particles ({} solver substeps in \
-         the filter's worlds with the arm, {} in the simulated truth; roughening {}{}), {} worker \
-         threads.\n\
+         the filter's worlds with the arm, {} in the simulated truth; roughening {}{}; {}), {} \
+         worker threads.\n\
          Policies choose ε-greedily with ε = {}{}{}; cost: mean time to goal of the successful \
          episodes.\n\n\
          | method | success | cost (s) | timeout | load limit | object lost | wall time (s) | policy |\n\
@@ -291,6 +300,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         } else {
             ""
         },
+        inconsistency_phrase(plan.estimator_config().inconsistency_rise_chi2),
         plan.threads,
         plan.epsilon,
         hold_phrase(plan.exploration_hold),

@@ -152,6 +152,30 @@ fn the_roughening_defaults_to_the_estimators_and_refuses_what_is_not_a_bandwidth
 }
 
 #[test]
+fn the_inconsistency_check_defaults_to_the_estimators_and_inf_turns_it_off() {
+    let default = estimator::EstimatorConfig::default().inconsistency_rise_chi2;
+    let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
+    assert_eq!(
+        eval.plan.estimator_config().inconsistency_rise_chi2,
+        default
+    );
+    let off = EvalCli::parse(&args(&["--task", "t", "--inconsistency-rise", "inf"])).unwrap();
+    assert_eq!(
+        off.plan.estimator_config().inconsistency_rise_chi2,
+        f64::INFINITY
+    );
+    let train = ["--task", "t", "--out", "o", "--inconsistency-rise", "1.5"];
+    let train = TrainCli::parse(&args(&train)).unwrap();
+    assert_eq!(train.plan.runner.estimator.inconsistency_rise_chi2, 1.5);
+    for bad in ["0", "-1", "NaN", "high"] {
+        let e = EvalCli::parse(&args(&["--task", "t", "--inconsistency-rise", bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--inconsistency-rise"), "{bad}: {e}");
+    }
+}
+
+#[test]
 fn the_shrinkage_defaults_to_the_estimators_and_needs_a_bandwidth_of_at_most_one() {
     let default = estimator::EstimatorConfig::default().roughening_shrinks;
     let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
