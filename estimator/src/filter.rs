@@ -91,7 +91,7 @@ pub struct FilterCounters {
     pub starved_steps: u64,
     /// Steps with a degenerate likelihood.
     pub degenerate_steps: u64,
-    /// Steps that ended a lasting inconsistency by re-seeding.
+    /// Steps at which a lasting inconsistency was told (each re-seeded).
     pub inconsistent_steps: u64,
     /// Re-initialisations (episode starts, gaps in the records).
     pub reinitialisations: u64,

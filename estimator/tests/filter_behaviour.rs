@@ -168,8 +168,9 @@ proptest! {
 /// The guarded PEG-IN-HOLE task's part drawn from its prior with `seed`, and a filter whose
 /// prior puts it `offset_y_m` beside that, 1 mm wide, so that no particle is near the truth
 /// and re-seeding cannot find it either. The peg goes down where the filter believes the hole
-/// is, after 6 s above it, and rests there for 6 s: on the floor of the hole in every particle, 15 mm up, but on
-/// the table in truth. Returns each step's flags and the filter's counters.
+/// is, after 6 s above it, and rests there for 6 s: on the floor of the hole in every
+/// particle, 15 mm up, but on the table in truth. Returns each step's flags and the filter's
+/// counters.
 fn a_peg_set_down_beside_the_part(
     seed: u64,
     offset_y_m: f64,
@@ -185,12 +186,13 @@ fn a_peg_set_down_beside_the_part(
     let truth = sim::prior::sample_object_pose(&task.prior, &mut rng);
     world.reset(&truth, &mut rng);
     let believed = [truth.translation.x, truth.translation.y + offset_y_m];
+    let yaw = truth.rotation.euler_angles().2;
     let mut filter_task = task.clone();
     filter_task.prior.modes = vec![model::task::PriorModeSpec {
         weight: 1.0,
         mean: model::task::PoseSpec {
             xyz_m: [believed[0], believed[1], truth.translation.z],
-            rpy_rad: [0.0, 0.0, truth.rotation.euler_angles().2],
+            rpy_rad: [0.0, 0.0, yaw],
         },
         xyz_sigma_m: [0.001, 0.001, 0.0],
         rotvec_sigma_rad: [0.0, 0.0, 0.005],
@@ -201,7 +203,6 @@ fn a_peg_set_down_beside_the_part(
         ..EstimatorConfig::default()
     };
     let mut filter = ParticleFilter::new(&filter_task, config).unwrap();
-    let yaw = truth.rotation.euler_angles().2;
     let down_at = |z: f64| {
         let mut pose = common::tool_down_at([believed[0], believed[1], z]);
         pose.rotation = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, yaw) * pose.rotation;
@@ -211,13 +212,8 @@ fn a_peg_set_down_beside_the_part(
     let start = world.robot_q();
     let above = robot.inverse_kinematics(&down_at(0.12), &start).unwrap();
     let down = robot.inverse_kinematics(&down_at(0.0), &above).unwrap();
-    let dt = world.dt_s();
-    let mut setpoints = Vec::new();
-    for (from, to, duration_s, hold_s) in [(start, above, 2.0, 6.0), (above, down, 2.0, 6.0)] {
-        let steps = ((duration_s + hold_s) / dt).round() as usize;
-        setpoints
-            .extend((1..=steps).map(|k| common::quintic(&from, &to, duration_s, k as f64 * dt)));
-    }
+    let moves = [(start, above, 2.0, 6.0), (above, down, 2.0, 6.0)];
+    let setpoints = common::quintic_moves(&moves, world.dt_s());
     let mut flags = Vec::new();
     for (k, setpoint) in setpoints.iter().enumerate() {
         let record = common::record_of(&task, &world, k as u64 + 1, setpoint, &mut rng);

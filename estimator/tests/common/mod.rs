@@ -42,6 +42,17 @@ pub fn quintic(from: &JointVector, to: &JointVector, duration: f64, t: f64) -> S
     }
 }
 
+/// The set-points of quintic moves `(from, to, duration_s, hold_s)` one after the other at
+/// `dt` s, each held at its end for `hold_s`.
+pub fn quintic_moves(moves: &[(JointVector, JointVector, f64, f64)], dt: f64) -> Vec<Setpoint> {
+    let mut setpoints = Vec::new();
+    for (from, to, duration_s, hold_s) in moves {
+        let steps = ((duration_s + hold_s) / dt).round() as usize;
+        setpoints.extend((1..=steps).map(|k| quintic(from, to, *duration_s, k as f64 * dt)));
+    }
+    setpoints
+}
+
 /// Tool waypoints (pointing down) relative to the cube, and the time to reach each.
 fn waypoints(cube: &Isometry3<f64>) -> Vec<([f64; 3], f64)> {
     let (x, y) = (cube.translation.x, cube.translation.y);
@@ -83,13 +94,11 @@ impl TouchRun {
                 .expect("reachable waypoint");
             joints.push((q, duration));
         }
-        let dt = world.dt_s();
-        let mut setpoints = Vec::new();
-        for pair in joints.windows(2) {
-            let ((from, _), (to, duration)) = (pair[0], pair[1]);
-            let steps = (duration / dt).round() as usize;
-            setpoints.extend((1..=steps).map(|k| quintic(&from, &to, duration, k as f64 * dt)));
-        }
+        let moves: Vec<_> = joints
+            .windows(2)
+            .map(|pair| (pair[0].0, pair[1].0, pair[1].1, 0.0))
+            .collect();
+        let setpoints = quintic_moves(&moves, world.dt_s());
         Self {
             task,
             world,
