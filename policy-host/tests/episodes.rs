@@ -326,6 +326,30 @@ fn a_search_finds_the_hole_that_an_insert_a_centimetre_off_misses() {
 }
 
 #[test]
+fn a_search_twice_as_wide_reaches_a_hole_the_shipped_one_misses() {
+    // Full observability, the insert target 18 mm off: beyond what the shipped 24 mm spiral
+    // finds, within a 48 mm one over 16 s (the same 12 mm between turns), which finds it
+    // without moving the part more than a millimetre. The wider search is not the default:
+    // in the closed loop it gains within chance (`peg-in-hole-guarded.eval.md`).
+    for radius_m in [0.024, 0.048] {
+        let mut task = guarded_with_insert_off(0.018, 0.0, 0.0, true);
+        let search = task.controllers.targets[1].search.as_mut().unwrap();
+        assert_eq!(search.radius_m, 0.024, "the shipped search");
+        search.spiral_period_s *= radius_m / search.radius_m;
+        search.radius_m = radius_m;
+        let mut runner = EpisodeRunner::new(&task, settings(Observability::Full, 1)).unwrap();
+        let episode = runner.run(1, &mut Script(vec![0, 0, 0, 1], 0)).unwrap();
+        let expected = if radius_m > 0.03 {
+            Outcome::Success
+        } else {
+            Outcome::Timeout
+        };
+        assert_eq!(episode.outcome, expected, "radius {radius_m} m");
+        assert!(pushed_m(&episode) < 0.001, "pushed {} m", pushed_m(&episode));
+    }
+}
+
+#[test]
 fn a_search_held_for_its_hold_s_outlasts_a_choice_that_flips_away() {
     // The insert 8 mm off, chosen for two decisions only, then "above": the search has just
     // begun on the rim, and without a hold the peg is lifted off it. Held for 8 s, the search
