@@ -345,7 +345,11 @@ fn a_search_twice_as_wide_reaches_a_hole_the_shipped_one_misses() {
             Outcome::Timeout
         };
         assert_eq!(episode.outcome, expected, "radius {radius_m} m");
-        assert!(pushed_m(&episode) < 0.001, "pushed {} m", pushed_m(&episode));
+        assert!(
+            pushed_m(&episode) < 0.001,
+            "pushed {} m",
+            pushed_m(&episode)
+        );
     }
 }
 
