@@ -331,7 +331,7 @@ fn a_search_twice_as_wide_reaches_a_hole_the_shipped_one_misses() {
     // finds, within a 48 mm one over 16 s (the same 12 mm between turns), which finds it
     // without moving the part more than a millimetre. The wider search is not the default:
     // in the closed loop it gains within chance (`peg-in-hole-guarded.eval.md`).
-    for radius_m in [0.024, 0.048] {
+    for (radius_m, expected) in [(0.024, Outcome::Timeout), (0.048, Outcome::Success)] {
         let mut task = guarded_with_insert_off(0.018, 0.0, 0.0, true);
         let search = task.controllers.targets[1].search.as_mut().unwrap();
         assert_eq!(search.radius_m, 0.024, "the shipped search");
@@ -339,11 +339,6 @@ fn a_search_twice_as_wide_reaches_a_hole_the_shipped_one_misses() {
         search.radius_m = radius_m;
         let mut runner = EpisodeRunner::new(&task, settings(Observability::Full, 1)).unwrap();
         let episode = runner.run(1, &mut Script(vec![0, 0, 0, 1], 0)).unwrap();
-        let expected = if radius_m > 0.03 {
-            Outcome::Success
-        } else {
-            Outcome::Timeout
-        };
         assert_eq!(episode.outcome, expected, "radius {radius_m} m");
         assert!(
             pushed_m(&episode) < 0.001,
