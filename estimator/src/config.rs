@@ -46,6 +46,11 @@ pub struct EstimatorConfig {
     /// Whether each copy is pulled towards its component's mean by 1 − √(1 − h²) of its offset
     /// before the jitter (Liu and West's shrinkage), so roughening keeps the component's spread.
     pub roughening_shrinks: bool,
+    /// Whether a copy whose arm is in contact is roughened too, with a jitter that does not
+    /// push its object deeper into the arm (a refused one waits for the next step's draw); if
+    /// not (the default), it waits until its arm is free, which a long contact (a peg resting
+    /// on a rim) can put off for the whole of it. Decision 0019.
+    pub roughening_in_contact: bool,
     /// The ESS (fraction of N_P) below which the step is flagged as starvation.
     pub starvation_ess_fraction: f64,
     /// The best particle's χ² (normalised squared residual over the joints) above which the
@@ -94,6 +99,7 @@ impl Default for EstimatorConfig {
             rest_friction_fraction: 0.5,
             roughening: 0.35,
             roughening_shrinks: false,
+            roughening_in_contact: false,
             starvation_ess_fraction: 0.05,
             degenerate_chi2: 41.0,
             reseed_fraction: 0.25,

@@ -37,6 +37,7 @@ use crate::motion::{MotionModel, StepCounts, mix};
 use crate::particle::Particle;
 use crate::resample;
 use crate::roughening::RougheningKernel;
+use crate::touch::TouchTest;
 
 /// Why a record was refused. Refused records change nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -85,8 +86,13 @@ pub struct FilterCounters {
     pub resamplings: u64,
     /// Copies of a particle made by resampling.
     pub resampled_copies: u64,
-    /// Copies whose object was roughened (once free and at rest).
+    /// Copies whose object was roughened (once at rest, and free unless
+    /// `roughening_in_contact`).
     pub roughened_copies: u64,
+    /// Of those, copies whose arm was in contact (`roughening_in_contact`).
+    pub roughened_in_contact: u64,
+    /// Jitters of copies in contact refused because they pushed the object into the arm.
+    pub refused_contact_jitters: u64,
     /// Steps with an ESS collapse.
     pub starved_steps: u64,
     /// Steps with a degenerate likelihood.
@@ -117,6 +123,7 @@ pub struct ParticleFilter {
     previous: Option<Belief>,
     previous_gmm: Option<crate::gmm::Gmm>,
     consistency: ConsistencyMonitor,
+    touch: TouchTest,
     counters: FilterCounters,
 }
 
@@ -142,6 +149,7 @@ impl ParticleFilter {
             previous: None,
             previous_gmm: None,
             consistency: ConsistencyMonitor::default(),
+            touch: TouchTest::new(task, &robot),
             counters: FilterCounters::default(),
             task: task.clone(),
             robot,
@@ -430,16 +438,20 @@ impl ParticleFilter {
     }
 
     /// Jitters the horizontal position and yaw of every copy that awaits roughening and whose
-    /// arm is free and object at rest, by `roughening` times the standard deviations of the
-    /// mixture component the copy belongs to. A copy made in contact waits until the contact
-    /// is over: jittered at once its object would sit in the arm, and never jittered it stays
-    /// an exact copy, so that the set would lose a hypothesis at every resampling in contact.
+    /// object is at rest, by `roughening` times the standard deviations of the mixture
+    /// component the copy belongs to. A copy whose arm is in contact is jittered only if that
+    /// does not push its object deeper into the arm (`roughening_in_contact`; else it waits
+    /// until its arm is free): jittered blindly its object could be put into the arm, and never
+    /// jittered it stays an exact copy, so that the set would lose a hypothesis at every
+    /// resampling during a long contact, such as a peg resting on a rim.
     ///
     /// With `roughening_shrinks`, each copy is first pulled towards its component's mean by
     /// 1 − √(1 − h²) of its offset (Liu and West's kernel shrinkage), so the jitter keeps the
     /// component's spread instead of widening the copies' variance by a factor 1 + h².
     fn roughen(&mut self) {
-        let ready = |p: &Particle| p.awaits_roughening && p.shared_arm && p.rest_steps > 0;
+        let in_contact = self.config.roughening_in_contact;
+        let ready =
+            |p: &Particle| p.awaits_roughening && p.rest_steps > 0 && (p.shared_arm || in_contact);
         let Some(gmm) = &self.previous_gmm else {
             return;
         };
@@ -452,17 +464,31 @@ impl ParticleFilter {
             let Some(component) = owning_component(gmm, &sample_of(p, dof)) else {
                 continue;
             };
-            kernel.jitter(
-                &mut p.state.pose_world_object,
-                component,
-                dof,
-                &mut self.rng,
-            );
+            let mut moved = p.state.pose_world_object;
+            kernel.jitter(&mut moved, component, dof, &mut self.rng);
+            if !p.shared_arm {
+                let poses = self.robot.forward(&p.state.q_rad);
+                let before_m = self
+                    .touch
+                    .deepest_overlap_m(&poses, &p.state.pose_world_object);
+                let after_m = self.touch.deepest_overlap_m(&poses, &moved);
+                if after_m > before_m + CONTACT_JITTER_SLACK_M {
+                    self.counters.refused_contact_jitters += 1;
+                    continue;
+                }
+                self.counters.roughened_in_contact += 1;
+            }
+            p.state.pose_world_object = moved;
             p.awaits_roughening = false;
             self.counters.roughened_copies += 1;
         }
     }
 }
+
+/// How much deeper than before a jitter may put the object into an arm in contact (m): about
+/// what the contact solver leaves between bodies at rest, so that sliding a resting contact
+/// along its surface is not refused for rounding.
+const CONTACT_JITTER_SLACK_M: f64 = 5e-4;
 
 /// A particle as a sample of the mixture's space: [joints; object position], orientation.
 pub fn sample_of(p: &Particle, dof: usize) -> Sample {

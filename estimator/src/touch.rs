@@ -5,7 +5,7 @@ use model::task::Task;
 use model::{ChainPoses, RobotModel, Shape};
 use nalgebra::{Isometry3, Point3};
 use sim::convert;
-use sim::rapier3d_reexport::{SharedShape, query_distance};
+use sim::rapier3d_reexport::{SharedShape, query_contact, query_distance};
 
 /// One primitive with its pose in its body's frame and its bounding radius.
 struct Primitive {
@@ -88,6 +88,43 @@ impl TouchTest {
                     .any(|o| self.within(l, pose_world_link, o, pose_world_object, margin_m))
             })
         })
+    }
+
+    /// How deep the moving links at `poses` reach into the object at `pose_world_object` (m):
+    /// the deepest overlap of any pair of primitives, 0 if none overlaps. A pair parry cannot
+    /// measure counts as infinitely deep, so that a move checked with it is refused.
+    pub fn deepest_overlap_m(&self, poses: &ChainPoses, pose_world_object: &Isometry3<f64>) -> f64 {
+        let mut deepest_m = 0.0_f64;
+        for (link, pose_world_link) in self.links.iter().zip(&poses.pose_world_link) {
+            for l in link {
+                for o in &self.object {
+                    let overlap_m = Self::overlap_m(l, pose_world_link, o, pose_world_object);
+                    deepest_m = deepest_m.max(overlap_m);
+                }
+            }
+        }
+        deepest_m
+    }
+
+    fn overlap_m(
+        link: &Primitive,
+        pose_world_link: &Isometry3<f64>,
+        object: &Primitive,
+        pose_world_object: &Isometry3<f64>,
+    ) -> f64 {
+        let gap_m = (link.centre(pose_world_link) - object.centre(pose_world_object)).norm()
+            - link.radius_m
+            - object.radius_m;
+        if gap_m > 0.0 {
+            return 0.0;
+        }
+        let a = convert::pose(&(pose_world_link * link.pose_body_shape));
+        let b = convert::pose(&(pose_world_object * object.pose_body_shape));
+        match query_contact(&a, link.shape.as_ref(), &b, object.shape.as_ref(), 0.0) {
+            Ok(Some(contact)) => f64::from(-contact.dist).max(0.0),
+            Ok(None) => 0.0,
+            Err(_) => f64::INFINITY,
+        }
     }
 
     fn within(

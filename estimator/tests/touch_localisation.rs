@@ -59,12 +59,15 @@ fn touch_and_check(threads: usize) {
 }
 
 /// Resampling during a press copies the particles that explain it. Their arms are in contact
-/// then, so their objects are not jittered at once, but later, once the arm is free and the
-/// object at rest: some copies are roughened at steps that did not resample, and when the
-/// script has backed off, none is left waiting.
+/// then, so without roughening in contact (decision 0019) their objects are not jittered at
+/// once, but later, once the arm is free and the object at rest: some copies are roughened at
+/// steps that did not resample, and when the script has backed off, none is left waiting.
 #[test]
 fn copies_made_in_contact_are_roughened_once_the_arm_is_free() {
-    let touches = run_touches(EstimatorConfig::default());
+    let touches = run_touches(EstimatorConfig {
+        roughening_in_contact: false,
+        ..EstimatorConfig::default()
+    });
     let counters = touches.counters;
     assert!(counters.resampled_copies > 0, "{counters:?}");
     assert!(
