@@ -136,6 +136,8 @@ pub struct FilterOverrides {
     pub roughening: Option<f64>,
     /// Liu–West shrinkage before the jitter (`EstimatorConfig::roughening_shrinks`).
     pub roughening_shrinks: Option<bool>,
+    /// Roughening of copies in contact (`EstimatorConfig::roughening_in_contact`).
+    pub roughening_in_contact: Option<bool>,
     /// The lasting-inconsistency check (`EstimatorConfig::inconsistency_rise_chi2`).
     pub inconsistency_rise_chi2: Option<f64>,
 }
@@ -151,6 +153,9 @@ impl FilterOverrides {
             roughening_shrinks: self
                 .roughening_shrinks
                 .unwrap_or(defaults.roughening_shrinks),
+            roughening_in_contact: self
+                .roughening_in_contact
+                .unwrap_or(defaults.roughening_in_contact),
             inconsistency_rise_chi2: self
                 .inconsistency_rise_chi2
                 .unwrap_or(defaults.inconsistency_rise_chi2),
@@ -266,6 +271,21 @@ fn margin_phrase(switch_margin: f32) -> String {
     }
 }
 
+/// What the filter's roughening does besides its bandwidth (decisions 0007 and 0019).
+fn roughening_phrase(config: &estimator::EstimatorConfig) -> String {
+    let shrinks = if config.roughening_shrinks {
+        " with Liu–West shrinkage"
+    } else {
+        ""
+    };
+    let when = if config.roughening_in_contact {
+        ", in contact too"
+    } else {
+        ", once the arm is free"
+    };
+    format!("{shrinks}{when}")
+}
+
 /// How the filter's lasting-inconsistency check was set (decision 0018).
 fn inconsistency_phrase(rise_chi2: f64) -> String {
     if rise_chi2.is_finite() {
@@ -295,11 +315,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
         plan.filter_substeps_for(context.task),
         context.task.physics.solver_iterations,
         plan.estimator_config().roughening,
-        if plan.estimator_config().roughening_shrinks {
-            " with Liu–West shrinkage"
-        } else {
-            ""
-        },
+        roughening_phrase(&plan.estimator_config()),
         inconsistency_phrase(plan.estimator_config().inconsistency_rise_chi2),
         plan.threads,
         plan.epsilon,

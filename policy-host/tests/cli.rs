@@ -195,6 +195,23 @@ fn the_shrinkage_defaults_to_the_estimators_and_needs_a_bandwidth_of_at_most_one
 }
 
 #[test]
+fn roughening_in_contact_defaults_to_the_estimators_and_is_a_boolean() {
+    let default = estimator::EstimatorConfig::default().roughening_in_contact;
+    let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
+    assert_eq!(eval.plan.estimator_config().roughening_in_contact, default);
+    let flip = (!default).to_string();
+    let in_contact = ["--task", "t", "--roughening-in-contact", flip.as_str()];
+    let eval = EvalCli::parse(&args(&in_contact)).unwrap();
+    assert_eq!(eval.plan.estimator_config().roughening_in_contact, !default);
+    let train = TrainCli::parse(&args(&[&in_contact[..], &["--out", "o"]].concat())).unwrap();
+    assert_eq!(train.plan.runner.estimator.roughening_in_contact, !default);
+    let e = EvalCli::parse(&args(&["--task", "t", "--roughening-in-contact", "1"]))
+        .err()
+        .unwrap();
+    assert!(e.starts_with("--roughening-in-contact"), "{e}");
+}
+
+#[test]
 fn the_estimators_own_ranges_are_refused_naming_the_flag() {
     for (flag, bad) in [
         ("--particles", "20000"),
