@@ -8,8 +8,8 @@
 //!
 //! `PROPRIO_PARTICLES` sets the particles (300), `PROPRIO_ROUGHENING` the roughening bandwidth,
 //! `PROPRIO_ROUGHENING_SHRINKS` (true or false) its Liu–West shrinkage and
-//! `PROPRIO_ROUGHENING_IN_CONTACT` (true or false) whether copies in contact are roughened (all
-//! three the estimator's defaults).
+//! `PROPRIO_ROUGHENING_CONTACT_WAIT_S` how long a contact lasts before its copies are roughened
+//! too (`inf`: never; all three the estimator's defaults).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -48,15 +48,15 @@ fn main() {
     let defaults = EstimatorConfig::default();
     let roughening = env_or("PROPRIO_ROUGHENING", defaults.roughening);
     let roughening_shrinks = env_or("PROPRIO_ROUGHENING_SHRINKS", defaults.roughening_shrinks);
-    let roughening_in_contact = env_or(
-        "PROPRIO_ROUGHENING_IN_CONTACT",
-        defaults.roughening_in_contact,
+    let roughening_contact_wait_s = env_or(
+        "PROPRIO_ROUGHENING_CONTACT_WAIT_S",
+        defaults.roughening_contact_wait_s,
     );
     let config = EstimatorConfig {
         particles,
         roughening,
         roughening_shrinks,
-        roughening_in_contact,
+        roughening_contact_wait_s,
         ..defaults
     };
     let mut run = TouchRun::new(21);
@@ -92,7 +92,7 @@ fn main() {
         run.advance(setpoint);
     }
     println!(
-        "filter step, {particles} particles, roughening {roughening} (shrinks: {roughening_shrinks}, in contact: {roughening_in_contact}), scripted touch sequence ({} steps)",
+        "filter step, {particles} particles, roughening {roughening} (shrinks: {roughening_shrinks}, in contact after: {roughening_contact_wait_s} s), scripted touch sequence ({} steps)",
         run.setpoints.len()
     );
     print_latency("step, no particle near contact", &free);

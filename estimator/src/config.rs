@@ -46,11 +46,11 @@ pub struct EstimatorConfig {
     /// Whether each copy is pulled towards its component's mean by 1 − √(1 − h²) of its offset
     /// before the jitter (Liu and West's shrinkage), so roughening keeps the component's spread.
     pub roughening_shrinks: bool,
-    /// Whether a copy whose arm is in contact is roughened too, with a jitter that does not
-    /// push its object deeper into the arm (a refused one waits for the next step's draw); if
-    /// not (the default), it waits until its arm is free, which a long contact (a peg resting
-    /// on a rim) can put off for the whole of it. Decision 0019.
-    pub roughening_in_contact: bool,
+    /// A copy whose arm has been in contact this long is roughened too, with a jitter that does
+    /// not push its object deeper into the arm (a refused one waits for the next step's draw)
+    /// (s). `inf`: it waits until its arm is free, which a long contact (a peg resting on a
+    /// rim) can put off for the whole of it. Decision 0019.
+    pub roughening_contact_wait_s: f64,
     /// The ESS (fraction of N_P) below which the step is flagged as starvation.
     pub starvation_ess_fraction: f64,
     /// The best particle's χ² (normalised squared residual over the joints) above which the
@@ -99,7 +99,7 @@ impl Default for EstimatorConfig {
             rest_friction_fraction: 0.5,
             roughening: 0.35,
             roughening_shrinks: false,
-            roughening_in_contact: false,
+            roughening_contact_wait_s: 4.0,
             starvation_ess_fraction: 0.05,
             degenerate_chi2: 41.0,
             reseed_fraction: 0.25,
@@ -167,7 +167,7 @@ impl EstimatorConfig {
         let positive = |v: f64| v.is_finite() && v > 0.0;
         let windows = self.inconsistency_fast_steps > 0
             && self.inconsistency_fast_steps < self.inconsistency_slow_steps;
-        let checks: [(&'static str, bool, &'static str); 17] = [
+        let checks: [(&'static str, bool, &'static str); 18] = [
             (
                 "threads",
                 (1..=64).contains(&self.threads),
@@ -222,6 +222,11 @@ impl EstimatorConfig {
                 "roughening",
                 !self.roughening_shrinks || self.roughening <= 1.0,
                 "a bandwidth <= 1 when roughening shrinks",
+            ),
+            (
+                "roughening_contact_wait_s",
+                self.roughening_contact_wait_s >= 0.0,
+                "a duration >= 0 s, or inf",
             ),
             (
                 "starvation_ess_fraction",

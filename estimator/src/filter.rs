@@ -86,10 +86,10 @@ pub struct FilterCounters {
     pub resamplings: u64,
     /// Copies of a particle made by resampling.
     pub resampled_copies: u64,
-    /// Copies whose object was roughened (once at rest, and free unless
-    /// `roughening_in_contact`).
+    /// Copies whose object was roughened (once at rest, and its arm free or, with
+    /// `roughening_contact_wait_s`, in contact for that long).
     pub roughened_copies: u64,
-    /// Of those, copies whose arm was in contact (`roughening_in_contact`).
+    /// Of those, copies whose arm was in contact (`roughening_contact_wait_s`).
     pub roughened_in_contact: u64,
     /// Jitters of copies in contact refused because they pushed the object into the arm.
     pub refused_contact_jitters: u64,
@@ -124,6 +124,8 @@ pub struct ParticleFilter {
     previous_gmm: Option<crate::gmm::Gmm>,
     consistency: ConsistencyMonitor,
     touch: TouchTest,
+    /// `roughening_contact_wait_s` in steps; `None`: a copy in contact waits for a free arm.
+    contact_wait_steps: Option<u32>,
     counters: FilterCounters,
 }
 
@@ -150,6 +152,7 @@ impl ParticleFilter {
             previous_gmm: None,
             consistency: ConsistencyMonitor::default(),
             touch: TouchTest::new(task, &robot),
+            contact_wait_steps: steps_of(config.roughening_contact_wait_s, task.physics.dt_s),
             counters: FilterCounters::default(),
             task: task.clone(),
             robot,
@@ -317,6 +320,7 @@ impl ParticleFilter {
             p.state.q_rad = *q_measured;
             p.state.qd_rad_s = qd;
             p.shared_arm = true;
+            p.own_arm_steps = 0;
         }
         self.motion.reset_shared_arm(q_measured, &qd);
         self.counters.reinitialisations += 1;
@@ -439,19 +443,23 @@ impl ParticleFilter {
 
     /// Jitters the horizontal position and yaw of every copy that awaits roughening and whose
     /// object is at rest, by `roughening` times the standard deviations of the mixture
-    /// component the copy belongs to. A copy whose arm is in contact is jittered only if that
-    /// does not push its object deeper into the arm (`roughening_in_contact`; else it waits
-    /// until its arm is free): jittered blindly its object could be put into the arm, and never
-    /// jittered it stays an exact copy, so that the set would lose a hypothesis at every
-    /// resampling during a long contact, such as a peg resting on a rim.
+    /// component the copy belongs to. A copy whose arm is in contact waits until its arm is
+    /// free or, with `roughening_contact_wait_s`, until the contact has lasted that long; it is
+    /// then jittered only if that does not push its object deeper into the arm. Jittered
+    /// blindly its object could be put into the arm, and never jittered it stays an exact copy,
+    /// so that the set would lose a hypothesis at every resampling during a long contact, such
+    /// as a peg resting on a rim (decision 0019).
     ///
     /// With `roughening_shrinks`, each copy is first pulled towards its component's mean by
     /// 1 − √(1 − h²) of its offset (Liu and West's kernel shrinkage), so the jitter keeps the
     /// component's spread instead of widening the copies' variance by a factor 1 + h².
     fn roughen(&mut self) {
-        let in_contact = self.config.roughening_in_contact;
-        let ready =
-            |p: &Particle| p.awaits_roughening && p.rest_steps > 0 && (p.shared_arm || in_contact);
+        let wait_steps = self.contact_wait_steps;
+        let ready = |p: &Particle| {
+            p.awaits_roughening
+                && p.rest_steps > 0
+                && (p.shared_arm || wait_steps.is_some_and(|w| p.own_arm_steps >= w))
+        };
         let Some(gmm) = &self.previous_gmm else {
             return;
         };
@@ -483,6 +491,13 @@ impl ParticleFilter {
             self.counters.roughened_copies += 1;
         }
     }
+}
+
+/// `duration_s` in whole steps of `dt_s` (at least one), or `None` if it is not finite.
+fn steps_of(duration_s: f64, dt_s: f64) -> Option<u32> {
+    duration_s
+        .is_finite()
+        .then(|| (duration_s / dt_s).round().clamp(1.0, f64::from(u32::MAX)) as u32)
 }
 
 /// How much deeper than before a jitter may put the object into an arm in contact (m): about

@@ -279,6 +279,11 @@ impl StepRules {
             .touch
             .may_touch(&poses, &particle.state.pose_world_object, self.margin_m);
         particle.shared_arm = close && clear;
+        particle.own_arm_steps = if particle.shared_arm {
+            0
+        } else {
+            particle.own_arm_steps.saturating_add(1)
+        };
         if particle.shared_arm {
             particle.state.q_rad = next.0;
             particle.state.qd_rad_s = next.1;

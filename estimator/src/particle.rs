@@ -16,6 +16,9 @@ pub struct Particle {
     /// A copy made by resampling whose object has not been roughened yet: it is once its arm
     /// is free and its object at rest.
     pub awaits_roughening: bool,
+    /// Consecutive steps its arm has been its own (deflected by a contact and not yet back on
+    /// the shared arm); 0 while it is shared.
+    pub own_arm_steps: u32,
 }
 
 impl Particle {
@@ -27,6 +30,7 @@ impl Particle {
             shared_arm: true,
             rest_steps: 0,
             awaits_roughening: false,
+            own_arm_steps: 0,
         }
     }
 }

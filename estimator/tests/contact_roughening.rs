@@ -17,7 +17,7 @@ use estimator::{EstimatorConfig, ParticleFilter};
 #[test]
 fn copies_in_contact_are_roughened_only_when_asked_and_never_into_the_arm() {
     let with = run_touches(EstimatorConfig {
-        roughening_in_contact: true,
+        roughening_contact_wait_s: 0.0,
         ..EstimatorConfig::default()
     });
     let without = run_touches(EstimatorConfig::default());

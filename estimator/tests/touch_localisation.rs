@@ -65,7 +65,7 @@ fn touch_and_check(threads: usize) {
 #[test]
 fn copies_made_in_contact_are_roughened_once_the_arm_is_free() {
     let touches = run_touches(EstimatorConfig {
-        roughening_in_contact: false,
+        roughening_contact_wait_s: f64::INFINITY,
         ..EstimatorConfig::default()
     });
     let counters = touches.counters;

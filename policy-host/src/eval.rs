@@ -136,8 +136,9 @@ pub struct FilterOverrides {
     pub roughening: Option<f64>,
     /// Liu–West shrinkage before the jitter (`EstimatorConfig::roughening_shrinks`).
     pub roughening_shrinks: Option<bool>,
-    /// Roughening of copies in contact (`EstimatorConfig::roughening_in_contact`).
-    pub roughening_in_contact: Option<bool>,
+    /// How long a contact lasts before its copies are roughened
+    /// (`EstimatorConfig::roughening_contact_wait_s`).
+    pub roughening_contact_wait_s: Option<f64>,
     /// The lasting-inconsistency check (`EstimatorConfig::inconsistency_rise_chi2`).
     pub inconsistency_rise_chi2: Option<f64>,
 }
@@ -153,9 +154,9 @@ impl FilterOverrides {
             roughening_shrinks: self
                 .roughening_shrinks
                 .unwrap_or(defaults.roughening_shrinks),
-            roughening_in_contact: self
-                .roughening_in_contact
-                .unwrap_or(defaults.roughening_in_contact),
+            roughening_contact_wait_s: self
+                .roughening_contact_wait_s
+                .unwrap_or(defaults.roughening_contact_wait_s),
             inconsistency_rise_chi2: self
                 .inconsistency_rise_chi2
                 .unwrap_or(defaults.inconsistency_rise_chi2),
@@ -278,10 +279,11 @@ fn roughening_phrase(config: &estimator::EstimatorConfig) -> String {
     } else {
         ""
     };
-    let when = if config.roughening_in_contact {
-        ", in contact too"
+    let wait_s = config.roughening_contact_wait_s;
+    let when = if wait_s.is_finite() {
+        format!(", in contact after {wait_s} s")
     } else {
-        ", once the arm is free"
+        ", once the arm is free".to_string()
     };
     format!("{shrinks}{when}")
 }

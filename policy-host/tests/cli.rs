@@ -195,20 +195,30 @@ fn the_shrinkage_defaults_to_the_estimators_and_needs_a_bandwidth_of_at_most_one
 }
 
 #[test]
-fn roughening_in_contact_defaults_to_the_estimators_and_is_a_boolean() {
-    let default = estimator::EstimatorConfig::default().roughening_in_contact;
+fn the_contact_wait_defaults_to_the_estimators_takes_inf_and_refuses_negatives() {
+    let default = estimator::EstimatorConfig::default().roughening_contact_wait_s;
     let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
-    assert_eq!(eval.plan.estimator_config().roughening_in_contact, default);
-    let flip = (!default).to_string();
-    let in_contact = ["--task", "t", "--roughening-in-contact", flip.as_str()];
-    let eval = EvalCli::parse(&args(&in_contact)).unwrap();
-    assert_eq!(eval.plan.estimator_config().roughening_in_contact, !default);
-    let train = TrainCli::parse(&args(&[&in_contact[..], &["--out", "o"]].concat())).unwrap();
-    assert_eq!(train.plan.runner.estimator.roughening_in_contact, !default);
-    let e = EvalCli::parse(&args(&["--task", "t", "--roughening-in-contact", "1"]))
-        .err()
-        .unwrap();
-    assert!(e.starts_with("--roughening-in-contact"), "{e}");
+    assert_eq!(
+        eval.plan.estimator_config().roughening_contact_wait_s,
+        default
+    );
+    let never = ["--task", "t", "--roughening-contact-wait", "inf"];
+    let eval = EvalCli::parse(&args(&never)).unwrap();
+    assert_eq!(
+        eval.plan.estimator_config().roughening_contact_wait_s,
+        f64::INFINITY
+    );
+    let train = TrainCli::parse(&args(&[&never[..], &["--out", "o"]].concat())).unwrap();
+    assert_eq!(
+        train.plan.runner.estimator.roughening_contact_wait_s,
+        f64::INFINITY
+    );
+    for bad in ["-1", "NaN", "soon"] {
+        let e = EvalCli::parse(&args(&["--task", "t", "--roughening-contact-wait", bad]))
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--roughening-contact-wait"), "{bad}: {e}");
+    }
 }
 
 #[test]

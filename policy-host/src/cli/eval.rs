@@ -26,10 +26,10 @@ options:
                              by X times their mixture component's spread [the estimator's]
   --roughening-shrinks BOOL  pull each copy towards its component's mean first (Liu-West),
                              so the jitter keeps the component's spread [the estimator's]
-  --roughening-in-contact BOOL
-                             jitter copies whose arm is in contact too, where that does not
-                             push the object into the arm; false waits for the arm to be
-                             free [the estimator's]
+  --roughening-contact-wait S
+                             jitter copies whose arm has been in contact for S seconds too,
+                             where that does not push the object into the arm; inf waits
+                             for the arm to be free [the estimator's]
   --inconsistency-rise X     re-seed part of the filter's particles when the best particle's
                              chi^2, averaged over 2 s, rises X above its 60 s average; inf
                              turns the check off [the estimator's]
@@ -93,7 +93,7 @@ impl EvalCli {
                 "--filter-substeps",
                 "--roughening",
                 "--roughening-shrinks",
-                "--roughening-in-contact",
+                "--roughening-contact-wait",
                 "--inconsistency-rise",
             ],
             USAGE,

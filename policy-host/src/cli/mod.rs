@@ -114,14 +114,14 @@ impl Flags {
     }
 
     /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`,
-    /// `--roughening-shrinks`, `--roughening-in-contact`, `--inconsistency-rise`. Their ranges are the estimator's: see
+    /// `--roughening-shrinks`, `--roughening-contact-wait`, `--inconsistency-rise`. Their ranges are the estimator's: see
     /// [`checked_estimator`].
     pub fn filter_overrides(&self) -> Result<crate::eval::FilterOverrides, String> {
         Ok(crate::eval::FilterOverrides {
             substeps: self.optional("--filter-substeps")?,
             roughening: self.optional("--roughening")?,
             roughening_shrinks: self.optional("--roughening-shrinks")?,
-            roughening_in_contact: self.optional("--roughening-in-contact")?,
+            roughening_contact_wait_s: self.optional("--roughening-contact-wait")?,
             inconsistency_rise_chi2: self.optional("--inconsistency-rise")?,
         })
     }
@@ -156,6 +156,7 @@ pub fn checked_estimator(
             "particles" => "--particles",
             "solver_iterations" => "--filter-substeps",
             "roughening" => "--roughening",
+            "roughening_contact_wait_s" => "--roughening-contact-wait",
             "inconsistency_rise_chi2" => "--inconsistency-rise",
             _ => return e.to_string(),
         };
