@@ -46,10 +46,10 @@ pub struct EstimatorConfig {
     /// Whether each copy is pulled towards its component's mean by 1 − √(1 − h²) of its offset
     /// before the jitter (Liu and West's shrinkage), so roughening keeps the component's spread.
     pub roughening_shrinks: bool,
-    /// A copy whose arm has been in contact this long is roughened too, with a jitter that does
-    /// not push its object deeper into the arm (a refused one waits for the next step's draw)
-    /// (s). `inf`: it waits until its arm is free, which a long contact (a peg resting on a
-    /// rim) can put off for the whole of it. Decision 0019.
+    /// How long a copy's arm must have been in contact before the copy is roughened too (s),
+    /// with a jitter that does not push its object deeper into the arm; a refused jitter waits
+    /// for the next step's draw. `inf`: the copy waits until its arm is free, which a long
+    /// contact (a peg resting on a rim) can put off for the whole of it. Decision 0019.
     pub roughening_contact_wait_s: f64,
     /// The ESS (fraction of N_P) below which the step is flagged as starvation.
     pub starvation_ess_fraction: f64,

@@ -114,8 +114,8 @@ impl Flags {
     }
 
     /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`,
-    /// `--roughening-shrinks`, `--roughening-contact-wait`, `--inconsistency-rise`. Their ranges are the estimator's: see
-    /// [`checked_estimator`].
+    /// `--roughening-shrinks`, `--roughening-contact-wait`, `--inconsistency-rise`. Their ranges
+    /// are the estimator's: see [`checked_estimator`].
     pub fn filter_overrides(&self) -> Result<crate::eval::FilterOverrides, String> {
         Ok(crate::eval::FilterOverrides {
             substeps: self.optional("--filter-substeps")?,
