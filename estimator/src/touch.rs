@@ -5,7 +5,7 @@ use model::task::Task;
 use model::{ChainPoses, RobotModel, Shape};
 use nalgebra::{Isometry3, Point3};
 use sim::convert;
-use sim::rapier3d_reexport::{SharedShape, query_contact, query_distance};
+use sim::rapier3d_reexport::{Pose, SharedShape, query_contact, query_distance};
 
 /// One primitive with its pose in its body's frame and its bounding radius.
 struct Primitive {
@@ -112,14 +112,10 @@ impl TouchTest {
         object: &Primitive,
         pose_world_object: &Isometry3<f64>,
     ) -> f64 {
-        let gap_m = (link.centre(pose_world_link) - object.centre(pose_world_object)).norm()
-            - link.radius_m
-            - object.radius_m;
-        if gap_m > 0.0 {
+        if sphere_gap_m(link, pose_world_link, object, pose_world_object) > 0.0 {
             return 0.0;
         }
-        let a = convert::pose(&(pose_world_link * link.pose_body_shape));
-        let b = convert::pose(&(pose_world_object * object.pose_body_shape));
+        let (a, b) = parry_poses(link, pose_world_link, object, pose_world_object);
         match query_contact(&a, link.shape.as_ref(), &b, object.shape.as_ref(), 0.0) {
             Ok(Some(contact)) => f64::from(-contact.dist).max(0.0),
             Ok(None) => 0.0,
@@ -135,18 +131,40 @@ impl TouchTest {
         pose_world_object: &Isometry3<f64>,
         margin_m: f64,
     ) -> bool {
-        let gap = (link.centre(pose_world_link) - object.centre(pose_world_object)).norm()
-            - link.radius_m
-            - object.radius_m;
-        if gap > margin_m {
+        if sphere_gap_m(link, pose_world_link, object, pose_world_object) > margin_m {
             return false;
         }
-        let a = convert::pose(&(pose_world_link * link.pose_body_shape));
-        let b = convert::pose(&(pose_world_object * object.pose_body_shape));
+        let (a, b) = parry_poses(link, pose_world_link, object, pose_world_object);
         match query_distance(&a, link.shape.as_ref(), &b, object.shape.as_ref()) {
             Ok(found) => f64::from(found.distance) <= margin_m,
             // A pair parry cannot measure: assume it may touch.
             Err(_) => true,
         }
     }
+}
+
+/// The gap between the bounding spheres of `link` and `object` at their bodies' poses (m):
+/// negative where they overlap, a lower bound on the primitives' distance.
+fn sphere_gap_m(
+    link: &Primitive,
+    pose_world_link: &Isometry3<f64>,
+    object: &Primitive,
+    pose_world_object: &Isometry3<f64>,
+) -> f64 {
+    (link.centre(pose_world_link) - object.centre(pose_world_object)).norm()
+        - link.radius_m
+        - object.radius_m
+}
+
+/// The world poses of the two primitives' shapes, as parry takes them.
+fn parry_poses(
+    link: &Primitive,
+    pose_world_link: &Isometry3<f64>,
+    object: &Primitive,
+    pose_world_object: &Isometry3<f64>,
+) -> (Pose, Pose) {
+    (
+        convert::pose(&(pose_world_link * link.pose_body_shape)),
+        convert::pose(&(pose_world_object * object.pose_body_shape)),
+    )
 }

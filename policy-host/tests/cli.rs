@@ -9,6 +9,12 @@ fn args(list: &[&str]) -> Vec<String> {
 }
 
 /// `base` followed by `extra`, as a command line.
+/// The estimator configuration `proprio-eval --task t` with `flags` runs with.
+fn eval_estimator(flags: &[&str]) -> estimator::EstimatorConfig {
+    let all = [&["--task", "t"][..], flags].concat();
+    EvalCli::parse(&args(&all)).unwrap().plan.estimator_config()
+}
+
 fn args_then(base: &[&str], extra: &[&str]) -> Vec<String> {
     args(&[base, extra].concat())
 }
@@ -154,16 +160,9 @@ fn the_roughening_defaults_to_the_estimators_and_refuses_what_is_not_a_bandwidth
 #[test]
 fn the_inconsistency_check_defaults_to_the_estimators_and_inf_turns_it_off() {
     let default = estimator::EstimatorConfig::default().inconsistency_rise_chi2;
-    let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
-    assert_eq!(
-        eval.plan.estimator_config().inconsistency_rise_chi2,
-        default
-    );
-    let off = EvalCli::parse(&args(&["--task", "t", "--inconsistency-rise", "inf"])).unwrap();
-    assert_eq!(
-        off.plan.estimator_config().inconsistency_rise_chi2,
-        f64::INFINITY
-    );
+    assert_eq!(eval_estimator(&[]).inconsistency_rise_chi2, default);
+    let off = eval_estimator(&["--inconsistency-rise", "inf"]);
+    assert_eq!(off.inconsistency_rise_chi2, f64::INFINITY);
     let train = ["--task", "t", "--out", "o", "--inconsistency-rise", "1.5"];
     let train = TrainCli::parse(&args(&train)).unwrap();
     assert_eq!(train.plan.runner.estimator.inconsistency_rise_chi2, 1.5);
@@ -197,17 +196,10 @@ fn the_shrinkage_defaults_to_the_estimators_and_needs_a_bandwidth_of_at_most_one
 #[test]
 fn the_contact_wait_defaults_to_the_estimators_takes_inf_and_refuses_negatives() {
     let default = estimator::EstimatorConfig::default().roughening_contact_wait_s;
-    let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();
-    assert_eq!(
-        eval.plan.estimator_config().roughening_contact_wait_s,
-        default
-    );
+    assert_eq!(eval_estimator(&[]).roughening_contact_wait_s, default);
     let never = ["--task", "t", "--roughening-contact-wait", "inf"];
-    let eval = EvalCli::parse(&args(&never)).unwrap();
-    assert_eq!(
-        eval.plan.estimator_config().roughening_contact_wait_s,
-        f64::INFINITY
-    );
+    let eval = eval_estimator(&never[2..]);
+    assert_eq!(eval.roughening_contact_wait_s, f64::INFINITY);
     let train = TrainCli::parse(&args(&[&never[..], &["--out", "o"]].concat())).unwrap();
     assert_eq!(
         train.plan.runner.estimator.roughening_contact_wait_s,

@@ -23,6 +23,7 @@ pub use scene::Parts;
 /// The parts of rapier the estimator's contact tests use, re-exported so that every crate uses
 /// the one rapier build.
 pub mod rapier3d_reexport {
+    pub use rapier3d::math::Pose;
     pub use rapier3d::parry::query::contact as query_contact;
     pub use rapier3d::parry::query::distance as query_distance;
     pub use rapier3d::prelude::SharedShape;
