@@ -237,7 +237,7 @@ impl EstimatorProcess {
         let h = &self.step_time;
         let f = self.filter.counters();
         format!(
-            "beliefs {}, refused {}, caught up {}, dropped {}, starved {}, degenerate {}, step time p50 {:.0} µs p99 {:.0} µs max {:.0} µs",
+            "beliefs {}, refused {}, caught up {}, dropped {}, starved {}, degenerate {}, step time p50 {:.0} µs p99 {:.0} µs max {:.0} µs, copies roughened in contact {} (jitters turned down {})",
             self.counters.beliefs,
             self.counters.refused,
             self.counters.caught_up,
@@ -247,6 +247,8 @@ impl EstimatorProcess {
             h.value_at_quantile(0.5) as f64 / 1e3,
             h.value_at_quantile(0.99) as f64 / 1e3,
             h.max() as f64 / 1e3,
+            f.roughened_in_contact,
+            f.refused_contact_jitters,
         )
     }
 }
