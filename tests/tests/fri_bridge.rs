@@ -61,7 +61,7 @@ const TASK: &str = "peg-in-hole.toml";
 /// Asserts that rt-loop's commands, not the bridge's holds, are what reached the robot: more
 /// than half of the COMMANDING_ACTIVE replies carried a fresh one. How many arrive within the
 /// reply budget is a real-time figure of this shared, unpinned machine (0.675 to 1.0 of the
-/// cycles seen here); it is measured by `cargo bench -p fri --bench receive_to_reply` and
+/// cycles in the loopback tests, this one and the main job's); it is measured by `cargo bench -p fri --bench receive_to_reply` and
 /// `proprio bench`. A broken chain (commands answering an older state, a wrong budget, rt-loop
 /// not subscribed) carries none.
 fn assert_rt_loop_commanded(fresh_commands: u64, active: u64, case: &str) {
