@@ -55,7 +55,8 @@ pub struct FakeController {
     ipo_q: [f64; FRI_JOINTS],
     client_seq: Option<u32>,
     command: Option<[f64; FRI_JOINTS]>,
-    previous_command: Option<[f64; FRI_JOINTS]>,
+    /// The last command tracked and the message index it was tracked at.
+    previous_command: Option<([f64; FRI_JOINTS], u64)>,
     replied_on_time: bool,
     missing_run: u64,
     sent: SentLog,
@@ -212,17 +213,8 @@ impl FakeController {
     }
 
     fn move_robot(&mut self) {
-        let reply_period_s = f64::from(self.config.send_period_ms)
-            * 1e-3
-            * f64::from(self.config.receive_multiplier);
-        if self.state == SessionState::CommandingActive
-            && let Some(q) = self.command.take()
-        {
-            let previous = self.previous_command.unwrap_or(q);
-            let qd: [f64; FRI_JOINTS] =
-                std::array::from_fn(|i| (q[i] - previous[i]) / reply_period_s);
-            self.robot.track(&q, &qd);
-            self.previous_command = Some(q);
+        if self.state == SessionState::CommandingActive {
+            self.track_command();
         }
         self.robot
             .advance(f64::from(self.config.send_period_ms) * 1e-3);
@@ -239,6 +231,26 @@ impl FakeController {
             let mut truth = self.robot.ground_truth(self.index);
             truth.header.stamp_ns = monotonic_ns();
             let _ = publisher.send_copy(truth);
+        }
+    }
+
+    /// Tracks the newest on-time command, with the velocity it implies over the time since the
+    /// previous one (a late or missing reply makes that span longer, never the velocity larger).
+    /// When the reply this message period expected is missing, the robot holds the last
+    /// commanded position at rest: a velocity kept on a position that no longer moves would
+    /// drive the joints away from it.
+    fn track_command(&mut self) {
+        let period_s = f64::from(self.config.send_period_ms) * 1e-3;
+        if let Some(q) = self.command.take() {
+            let (previous, at) = self.previous_command.unwrap_or((q, self.index - 1));
+            let span_s = (self.index - at) as f64 * period_s;
+            let qd: [f64; FRI_JOINTS] = std::array::from_fn(|i| (q[i] - previous[i]) / span_s);
+            self.robot.track(&q, &qd);
+            self.previous_command = Some((q, self.index));
+        } else if let Some((q, at)) = self.previous_command
+            && self.index - at >= u64::from(self.config.receive_multiplier)
+        {
+            self.robot.track(&q, &[0.0; FRI_JOINTS]);
         }
     }
 
@@ -450,4 +462,82 @@ fn all_finite(data: &schema::MessageCommandData) -> bool {
         .as_ref()
         .is_none_or(|w| w.element.iter().all(|v| v.is_finite()));
     joints(&data.joint_position) && joints(&data.joint_torque) && wrench
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PERIOD_S: f64 = 0.005;
+    /// The commanded ramp on every joint (rad/s), well inside the iiwa's velocity limits.
+    const RAMP_RAD_S: f64 = 0.5;
+
+    fn commanding_fake() -> FakeController {
+        let task = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../assets/tasks/peg-in-hole.toml");
+        let client = SocketAddr::from(([127, 0, 0, 1], 9));
+        let mut fake = FakeController::new(FakeConfig::new(task, client)).unwrap();
+        fake.index = 1;
+        fake.enter(SessionState::CommandingActive);
+        fake
+    }
+
+    /// One message period: the command answering the previous message if there is one, then
+    /// the world step.
+    fn period(fake: &mut FakeController, command: Option<[f64; FRI_JOINTS]>) {
+        fake.index += 1;
+        fake.command = command;
+        fake.move_robot();
+    }
+
+    /// How far the robot is past `q` in the direction of the ramp, on its worst joint.
+    fn past(robot: &SimRobot, q: &[f64; FRI_JOINTS]) -> f64 {
+        let now = robot.q_true();
+        (0..FRI_JOINTS)
+            .map(|i| now[i] - q[i])
+            .fold(f64::MIN, f64::max)
+    }
+
+    /// The client ramps the joints, its replies stop for `gap` periods (late, so not taken),
+    /// and it resumes where its ramp has got to. Returns how far the robot ran past the command
+    /// it held during the gap, and past the final command after the gap.
+    fn ramp_with_a_gap(gap: u32) -> (f64, f64) {
+        let mut fake = commanding_fake();
+        let start = fake.robot.q_true();
+        let ramp = |n: u32| -> [f64; FRI_JOINTS] {
+            std::array::from_fn(|i| start[i] + RAMP_RAD_S * PERIOD_S * f64::from(n))
+        };
+        for n in 1..=40 {
+            period(&mut fake, Some(ramp(n)));
+        }
+        let held = ramp(40);
+        let mut past_held_rad = f64::MIN;
+        for _ in 0..gap {
+            period(&mut fake, None);
+            past_held_rad = past_held_rad.max(past(&fake.robot, &held));
+        }
+        let last = ramp(41 + gap);
+        let mut past_last_rad = f64::MIN;
+        for _ in 0..100 {
+            period(&mut fake, Some(last));
+            past_last_rad = past_last_rad.max(past(&fake.robot, &last));
+        }
+        (past_held_rad, past_last_rad)
+    }
+
+    /// The ramp stopped by the client itself, with no gap, runs this far past its last command;
+    /// a gap of missing replies must not make the robot run farther than that.
+    #[test]
+    fn missing_replies_hold_the_last_command_at_rest_and_the_catch_up_keeps_its_velocity() {
+        let (_, stop_rad) = ramp_with_a_gap(0);
+        let bound_rad = stop_rad + 0.002;
+        for gap in [1, 5, 25] {
+            let (past_held_rad, past_last_rad) = ramp_with_a_gap(gap);
+            assert!(
+                past_held_rad <= bound_rad && past_last_rad <= bound_rad,
+                "gap {gap}: {past_held_rad} rad past the held command, {past_last_rad} rad past \
+                 the last, against {stop_rad} rad for a stop without a gap"
+            );
+        }
+    }
 }
