@@ -453,21 +453,23 @@ fn non_finite_and_out_of_limit_commands_never_reach_the_robot() {
     assert_clean_protocol(&report);
     let c = outcome.summary.counters;
     let active = report.messages_in(SessionState::CommandingActive);
-    // Every 5th answer is non-finite and every 7th out of limits. On a loaded machine some
-    // answers come late, and a late answer is held without a look; lateness does not depend on
-    // the answer, so at most about half the late ones (a fifth, on average) were bad.
+    // Every 5th answer is non-finite and every 7th (but not every 35th) out of limits. On a
+    // loaded machine some answers come late, and a late answer is held without a look. Lateness
+    // does not depend on the answer, so of the answers in time about a fifth were non-finite
+    // and 4/35 out of limits; the bounds sit four binomial standard deviations below that. More
+    // than half in time, as in the other loopback tests, keeps them well above zero.
     let in_time = outcome.summary.session.fresh_commands + c.commands_refused;
     assert!(
-        4 * in_time >= 3 * active,
+        2 * in_time > active,
         "{in_time} of {active} answers in time"
     );
-    let late = active - in_time.min(active);
-    let at_least = |bad: u64| bad.saturating_sub(late / 2 + 2);
-    assert!(c.commands_refused >= at_least(active / 5), "{c:?}");
-    assert!(
-        c.position_clamped >= at_least(active / 7 - active / 35),
-        "{c:?}"
-    );
+    let at_least = |share: f64| {
+        let expected = in_time as f64 * share;
+        let sigma = (expected * (1.0 - share)).sqrt();
+        (expected - 4.0 * sigma - 2.0).max(1.0) as u64
+    };
+    assert!(c.commands_refused >= at_least(1.0 / 5.0), "{c:?}");
+    assert!(c.position_clamped >= at_least(4.0 / 35.0), "{c:?}");
     // Each bad set-point was replaced by a hold; none came in a row to the limit.
     assert_eq!(outcome.summary.fault, None);
     assert_eq!(report.commands_in_active, active);
