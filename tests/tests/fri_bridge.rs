@@ -292,15 +292,22 @@ fn a_burst_longer_than_the_miss_limit_stops_commanding_with_the_named_error() {
     println!("{report:?}\n{:?}", outcome.summary);
     assert_clean_protocol(&report);
     assert_eq!(report.dropped, 25);
-    assert_eq!(
-        outcome.summary.fault,
-        Some(SessionFault::CommunicationLost {
-            consecutive_misses: 25,
-            limit: 20
-        })
+    // The burst's 25 misses at once, plus on a loaded machine the late answers just before it
+    // (each a miss too, in the same run).
+    let s = outcome.summary.session;
+    let Some(SessionFault::CommunicationLost {
+        consecutive_misses,
+        limit: 20,
+    }) = outcome.summary.fault
+    else {
+        panic!("{:?}: not the miss limit of 20", outcome.summary.fault);
+    };
+    assert!(
+        consecutive_misses >= 25 && u64::from(consecutive_misses) <= s.misses,
+        "{consecutive_misses} misses in a row of {} in all",
+        s.misses
     );
     // After the fault every COMMANDING_ACTIVE reply is a hold, not rt-loop's command.
-    let s = outcome.summary.session;
     let active = report.messages_in(SessionState::CommandingActive) - 25;
     assert!(s.holds >= active - 100, "{s:?}");
     assert!(s.fresh_commands <= 100, "{s:?}");
