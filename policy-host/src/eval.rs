@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use model::task::Task;
 
+use crate::episode::script::{ResolvedScript, Script};
 use crate::episode::{
     Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings,
 };
@@ -40,6 +41,12 @@ pub enum Method {
     },
     /// Uniformly random controller switching on the compressed belief.
     Random,
+    /// A hand-written controller sequence at the heaviest mode: a diagnostic baseline, not one
+    /// of the paper's (`crate::episode::script`).
+    Scripted {
+        /// The sequence.
+        script: Script,
+    },
 }
 
 impl Method {
@@ -49,12 +56,13 @@ impl Method {
             Self::Proposed { .. } => "proposed",
             Self::DqnMle { .. } => "DQN+MLE",
             Self::Random => "random controllers",
+            Self::Scripted { .. } => "scripted sequence",
         }
     }
 
     fn observability(&self) -> Observability {
         match self {
-            Self::Proposed { .. } | Self::Random => Observability::Partial,
+            Self::Proposed { .. } | Self::Random | Self::Scripted { .. } => Observability::Partial,
             Self::DqnMle { .. } => Observability::Mle,
         }
     }
@@ -67,6 +75,8 @@ pub struct MethodResult {
     pub label: &'static str,
     /// The policy file, if any.
     pub policy: Option<PathBuf>,
+    /// The script, for the scripted sequence.
+    pub script: Option<String>,
     /// Episodes run.
     pub episodes: usize,
     /// Episodes that reached the goal.
@@ -182,6 +192,7 @@ pub fn evaluate(
     let expected = metadata(task, &runner, method.observability());
     let seeds = eval_seeds(plan.first_episode, plan.episodes);
     let started = Instant::now();
+    let resolved;
     let (spec, policy) = match method {
         Method::Proposed { policy } | Method::DqnMle { policy } => (
             ChooserSpec::Policy {
@@ -201,15 +212,22 @@ pub fn evaluate(
             },
             None,
         ),
+        Method::Scripted { script } => {
+            resolved = ResolvedScript::new(script, task)?;
+            (ChooserSpec::Scripted { script: &resolved }, None)
+        }
     };
     let episodes = run_episodes(task, &settings, &seeds, spec, plan.threads, method.label())?;
-    let result = summarise(
+    let mut result = summarise(
         method.label(),
         policy,
         &episodes,
         dt_s,
         started.elapsed().as_secs_f64(),
     );
+    if let Method::Scripted { script } = method {
+        result.script = Some(script.to_string());
+    }
     Ok((result, episodes))
 }
 
@@ -231,6 +249,7 @@ fn summarise(
     MethodResult {
         label,
         policy,
+        script: None,
         episodes: episodes.len(),
         successes: successes.len(),
         mean_cost_s,
@@ -330,7 +349,9 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
             .policy
             .as_ref()
             .and_then(|p| p.file_name())
-            .map_or("–".to_string(), |p| format!("`{}`", p.to_string_lossy()));
+            .map(|p| format!("`{}`", p.to_string_lossy()))
+            .or_else(|| r.script.as_ref().map(|s| format!("script `{s}`")))
+            .unwrap_or_else(|| "–".to_string());
         out += &format!(
             "| {} | {:.1}% ({}/{}) | {cost} | {} | {} | {} | {:.0} | {policy} |\n",
             r.label,

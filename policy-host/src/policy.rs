@@ -100,6 +100,9 @@ pub enum PolicyError {
     /// The task's robot or controllers could not be built to check the model against.
     #[error("the task cannot be set up: {0}")]
     Task(String),
+    /// A chooser was given features in a layout it cannot read.
+    #[error("the chooser cannot read its input: {0}")]
+    Input(String),
 }
 
 /// The golden input/output pair of a model.

@@ -10,6 +10,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::episode::chooser::{Exploration, GreedyChooser, PolicyChooser, RandomChooser};
+use crate::episode::script::{ResolvedScript, ScriptedChooser};
 use crate::episode::{Chooser, Episode, EpisodeError, EpisodeRunner, Outcome, RunnerSettings};
 use crate::network::QNetwork;
 use crate::policy::Policy;
@@ -52,6 +53,11 @@ pub enum ChooserSpec<'a> {
         switch_margin: f32,
         /// Seed of the exploration; `seed` mixes into each episode's stream.
         seed: u64,
+    },
+    /// A hand-written sequence, from its first step in every episode.
+    Scripted {
+        /// The sequence, resolved against the task.
+        script: &'a ResolvedScript,
     },
 }
 
@@ -165,6 +171,9 @@ fn work(
                 &mut GreedyChooser::new(network, epsilon, hold_max, stream(base))
                     .with_switch_margin(switch_margin),
             )?,
+            (ChooserSpec::Scripted { script }, None) => {
+                runner.run(*seed, &mut ScriptedChooser::new(script))?
+            }
             (ChooserSpec::Policy { .. }, None) | (_, Some(_)) => {
                 return Err(EpisodeError::Internal("the policy was not loaded".into()));
             }

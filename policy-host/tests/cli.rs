@@ -96,6 +96,20 @@ fn an_evaluation_needs_something_to_evaluate() {
 }
 
 #[test]
+fn a_script_alone_is_something_to_evaluate_and_a_bad_one_is_named() {
+    let only = ["--task", "t", "--no-random", "true", "--script"];
+    let cli = EvalCli::parse(&args(&[&only[..], &["probe +y edge:5,insert:16"]].concat())).unwrap();
+    assert_eq!(cli.methods.len(), 1);
+    assert_eq!(cli.methods[0].label(), "scripted sequence");
+    for bad in ["insert", "insert:0", ",", "probe +y edge:5,insert:-3"] {
+        let e = EvalCli::parse(&args(&[&only[..], &[bad]].concat()))
+            .err()
+            .unwrap();
+        assert!(e.starts_with("--script: "), "{bad}: {e}");
+    }
+}
+
+#[test]
 fn the_filter_substeps_default_to_the_estimators_and_refuse_zero() {
     let default = estimator::EstimatorConfig::default().solver_iterations;
     let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();

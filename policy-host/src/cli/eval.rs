@@ -16,6 +16,10 @@ options:
   --policy FILE              the proposed policy (ONNX); its row is skipped without it
   --mle-policy FILE          the DQN+MLE baseline (ONNX, trained with full observability)
   --no-random BOOL           leave out random switching [false]
+  --script STEPS             also run a hand-written sequence, a diagnostic baseline: steps
+                             `target name:decisions` separated by commas, repeated until the
+                             episode ends, each at the heaviest mode of the belief (for
+                             example \"probe +y edge:5,probe +x edge:5,insert:16\")
   --episodes N               episodes per method [100]
   --first-episode K          start at the K-th evaluation seed, to split one evaluation
                              across runs [0: seed 10000000]
@@ -78,6 +82,7 @@ impl EvalCli {
                 "--policy",
                 "--mle-policy",
                 "--no-random",
+                "--script",
                 "--episodes",
                 "--first-episode",
                 "--particles",
@@ -107,6 +112,10 @@ impl EvalCli {
         }
         if !flags.get("--no-random", false)? {
             methods.push(Method::Random);
+        }
+        if let Some(text) = flags.optional::<String>("--script")? {
+            let script = text.parse().map_err(|e| format!("--script: {e}"))?;
+            methods.push(Method::Scripted { script });
         }
         if methods.is_empty() {
             return Err(format!("nothing to evaluate\n\n{USAGE}"));

@@ -26,6 +26,7 @@ use crate::features::FeatureLayout;
 pub mod chooser;
 pub mod goal;
 mod observe;
+pub mod script;
 pub mod trace;
 
 pub use chooser::{Chooser, Decision};
@@ -116,6 +117,9 @@ pub enum EpisodeError {
     /// A chooser failed.
     #[error("chooser: {0}")]
     Chooser(#[from] crate::policy::PolicyError),
+    /// A script does not fit the task.
+    #[error("{0}")]
+    Script(#[from] script::ScriptError),
     /// A component refused what the runner gave it: a bug, not a result.
     #[error("internal: {0}")]
     Internal(String),
