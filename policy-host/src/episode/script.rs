@@ -104,8 +104,17 @@ pub struct ResolvedScript {
 }
 
 impl ResolvedScript {
-    /// Looks up each step's target by name in `task`.
+    /// Looks up each step's target by name in `task`; refuses a script without steps or with
+    /// a step of no decisions (which parsing refuses too, but `Script` can be built by hand).
     pub fn new(script: &Script, task: &Task) -> Result<Self, ScriptError> {
+        if script.steps.is_empty() {
+            return Err(ScriptError::Empty);
+        }
+        if let Some(step) = script.steps.iter().find(|s| s.decisions == 0) {
+            return Err(ScriptError::BadStep {
+                step: format!("{}:0", step.target),
+            });
+        }
         let names: Vec<&str> = task
             .controllers
             .targets
@@ -213,6 +222,16 @@ mod tests {
                 "{bad}"
             );
         }
+        let by_hand = |steps| ResolvedScript::new(&Script { steps }, &peg_task());
+        assert_eq!(by_hand(Vec::new()), Err(ScriptError::Empty));
+        let idle = ScriptStep {
+            target: "insert".to_string(),
+            decisions: 0,
+        };
+        assert!(matches!(
+            by_hand(vec![idle]),
+            Err(ScriptError::BadStep { .. })
+        ));
         let script: Script = "insert:2,probe +z edge:3".parse().unwrap();
         let error = ResolvedScript::new(&script, &peg_task()).unwrap_err();
         assert!(
