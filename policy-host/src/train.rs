@@ -26,6 +26,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::augment::ComponentShape;
 use crate::dataset::{Costs, Rollouts, Transition, transitions};
 use crate::dqn::{DqnSettings, Trainer, sample};
+use crate::episode::script::{ResolvedScript, Script};
 use crate::episode::{
     Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings,
 };
@@ -83,8 +84,14 @@ pub struct TrainingPlan {
     pub costs: Costs,
     /// Start from the rollouts an earlier run saved in this folder: its `random.episodes`
     /// replace the random stage, its `greedy.episodes` (if any) join the greedy data, and the
-    /// greedy rounds add `greedy_episodes` more (none to only retrain).
+    /// greedy rounds add `greedy_episodes` more (none to only retrain). With a script its
+    /// `scripted.episodes` replace the scripted stage.
     pub reuse: Option<PathBuf>,
+    /// A hand-written sequence (`crate::episode::script`) and how many of its episodes join
+    /// the random ones in the first data set: demonstrations of a way of probing, from which an
+    /// off-policy learner can take the values of actions that random switching rarely carries
+    /// through (decision 0020). `None` is the paper's scheme.
+    pub script: Option<(Script, usize)>,
 }
 
 /// What a training run did.
@@ -112,6 +119,19 @@ pub struct TrainingReport {
     pub curve: Vec<(f64, f64)>,
     /// Where the model was written.
     pub model: PathBuf,
+    /// The scripted episodes, if the plan had a script.
+    pub scripted: Option<ScriptedStage>,
+}
+
+/// What the scripted stage ran.
+#[derive(Clone, Copy, Debug)]
+pub struct ScriptedStage {
+    /// Episodes (run or reused).
+    pub episodes: usize,
+    /// Their success rate.
+    pub success: f64,
+    /// Their wall time (s).
+    pub wall_s: f64,
 }
 
 /// Extra cost of a failure's last transition: 50 actions, half the longest episode.
@@ -175,11 +195,11 @@ pub fn train(
 ) -> Result<(QNetwork, TrainingReport), TrainingError> {
     std::fs::create_dir_all(out).map_err(|e| write_error(out, e))?;
     let mut run = Run::new(task, plan, out)?;
-    let random = run.random_stage()?;
+    let (random, scripted) = run.random_stage()?;
     let mut greedy = run.reused_greedy()?;
     run.first_fit_on_reused(&random, &greedy)?;
     let reused_random = if plan.reuse.is_some() {
-        random.len()
+        random.len() - scripted.map_or(0, |s| s.episodes)
     } else {
         0
     };
@@ -192,7 +212,7 @@ pub fn train(
     let model = export(out, &plan.name, &network, &run.metadata, &both)?;
     plot_curve(out, &plan.name, &run.curve, plan.initial_steps)?;
     let report = TrainingReport {
-        random_success: success_rate(&random),
+        random_success: run.random_success,
         greedy_success,
         validation_success: validation,
         chosen,
@@ -202,6 +222,7 @@ pub fn train(
         wall_s: run.wall_s,
         curve: run.curve,
         model,
+        scripted,
     };
     Ok((network, report))
 }
@@ -222,8 +243,10 @@ struct Run<'a> {
     rng: ChaCha8Rng,
     trainer: Trainer,
     curve: Vec<(f64, f64)>,
-    /// Transitions in the random episodes as they ran.
+    /// Transitions in the first data set as it ran (the random and any scripted episodes).
     random_transitions: usize,
+    /// Success rate of the random episodes.
+    random_success: f64,
     /// See [`TrainingReport::wall_s`].
     wall_s: [f64; 4],
 }
@@ -247,18 +270,21 @@ impl<'a> Run<'a> {
             trainer,
             curve: Vec::new(),
             random_transitions: 0,
+            random_success: 0.0,
             wall_s: [0.0; 4],
         })
     }
 
-    /// Step 1: the random episodes (run or reused), and the first network trained on them.
-    fn random_stage(&mut self) -> Result<Vec<Episode>, TrainingError> {
+    /// Step 1: the random episodes (run or reused), the scripted ones if the plan has a
+    /// script, and the first network trained on them. Returns the first data set, the random
+    /// episodes first, and what the scripted stage ran.
+    fn random_stage(&mut self) -> Result<(Vec<Episode>, Option<ScriptedStage>), TrainingError> {
         let clock = Instant::now();
         let spec = ChooserSpec::Random {
             seed: self.plan.seed,
             hold_max: self.plan.exploration_hold,
         };
-        let random = stage_rollouts(
+        let mut first = stage_rollouts(
             self.task,
             self.plan,
             self.out,
@@ -267,15 +293,48 @@ impl<'a> Run<'a> {
             self.shape,
         )?;
         self.wall_s[0] = clock.elapsed().as_secs_f64();
+        self.random_success = success_rate(&first);
+        let scripted = self.scripted_stage(&mut first)?;
 
         let clock = Instant::now();
-        let data = TrainingData::new(&random, self.mirror);
+        let data = TrainingData::new(&first, self.mirror);
         self.random_transitions = data.original_transitions(self.plan.costs);
         let set = data.transitions(self.plan.costs);
         let steps = self.plan.initial_steps;
-        self.fit(&set, steps, "training on random episodes")?;
+        self.fit(&set, steps, "training on the first data set")?;
         self.wall_s[1] = clock.elapsed().as_secs_f64();
-        Ok(random)
+        Ok((first, scripted))
+    }
+
+    /// The plan's scripted episodes (run or reused), appended to `first`.
+    fn scripted_stage(
+        &mut self,
+        first: &mut Vec<Episode>,
+    ) -> Result<Option<ScriptedStage>, TrainingError> {
+        let Some((script, count)) = &self.plan.script else {
+            return Ok(None);
+        };
+        if *count == 0 {
+            return Ok(None);
+        }
+        let clock = Instant::now();
+        let resolved = ResolvedScript::new(script, self.task).map_err(EpisodeError::from)?;
+        let spec = ChooserSpec::Scripted { script: &resolved };
+        let episodes = stage_rollouts(
+            self.task,
+            self.plan,
+            self.out,
+            Stage::SCRIPTED,
+            spec,
+            self.shape,
+        )?;
+        let stage = ScriptedStage {
+            episodes: episodes.len(),
+            success: success_rate(&episodes),
+            wall_s: clock.elapsed().as_secs_f64(),
+        };
+        first.extend(episodes);
+        Ok(Some(stage))
     }
 
     /// With reused greedy episodes, the first network goes on to learn from them as well
@@ -606,6 +665,13 @@ impl Stage {
         label: "greedy episodes",
         count: |plan| plan.greedy_episodes,
     };
+    /// After the validation episodes' stream, 3.
+    const SCRIPTED: Self = Self {
+        name: "scripted",
+        seed_stream: 4,
+        label: "scripted episodes",
+        count: |plan| plan.script.as_ref().map_or(0, |(_, n)| *n),
+    };
 }
 
 /// The episodes of `stage`: loaded from the plan's `reuse` folder, or run with `spec`; saved
@@ -758,14 +824,28 @@ fn plot_curve(
 }
 
 /// Where reused rollouts came from, for the report: their wall time is not in this run's.
+/// The settings row of the scripted episodes, if any ran.
+fn script_setting(plan: &TrainingPlan, report: &TrainingReport) -> String {
+    match (&plan.script, report.scripted) {
+        (Some((script, _)), Some(stage)) => format!(
+            "| scripted episodes, in the first data set (decision 0020) | {} of `{script}` |\n",
+            stage.episodes
+        ),
+        _ => String::new(),
+    }
+}
+
 fn reuse_note(plan: &TrainingPlan, report: &TrainingReport) -> String {
     let Some(dir) = &plan.reuse else {
         return String::new();
     };
     let (random, greedy) = report.reused;
+    let scripted = report
+        .scripted
+        .map_or(String::new(), |s| format!(", {} scripted", s.episodes));
     format!(
-        " Reused from `{}`: {random} random and {greedy} greedy episodes, whose rollout time \
-         is that run's, not in the table below.",
+        " Reused from `{}`: {random} random{scripted} and {greedy} greedy episodes, whose \
+         rollout time is that run's, not in the table below.",
         dir.display()
     )
 }
@@ -799,7 +879,8 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         .first()
         .map_or("–".to_string(), |p| format!("{:.4}", p.1));
     let [random_s, first_s, greedy_s, final_s] = report.wall_s;
-    let total_s: f64 = report.wall_s.iter().sum();
+    let total_s: f64 =
+        report.wall_s.iter().sum::<f64>() + report.scripted.map_or(0.0, |s| s.wall_s);
     let timeouts = if plan.costs.timeout_is_failure {
         " (timeouts count as failures)"
     } else {
@@ -820,7 +901,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         "# Training `{name}`\n\n\
          Task file `{task}`, observability {obs:?}, seed {seed}.{reuse}\n\n\
          | setting | value |\n|---|---|\n\
-         | random episodes | {re} |\n| greedy episodes (ε = {eps}) | {ge} in {rounds} round(s) |\n\
+         | random episodes | {re} |\n{script_setting}| greedy episodes (ε = {eps}) | {ge} in {rounds} round(s) |\n\
          | exploration: each random controller held for | 1..={hold} decisions |\n\
          | greedy choice's switch margin (Q) | {margin} |\n\
          | components mirrored | {mirror} |\n\
@@ -831,7 +912,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
          | particles in training | {particles} |\n\
          | filter solver substeps (worlds with the arm) | {substeps} |\n| rollout threads | {threads} |\n\n\
          | stage | wall time (s) | result |\n|---|---|---|\n\
-         | random episodes | {random_s:.0} | success {rs:.1}% |\n\
+         | random episodes | {random_s:.0} | success {rs:.1}% |\n{script_stage}\
          | first training | {first_s:.0} | TD loss {l0} → {l1} |\n\
          | greedy episodes | {greedy_s:.0} | success by round {gs}{validation} |\n\
          | training after the rounds | {final_s:.0} | TD loss → {l2_loss} |\n\
@@ -842,7 +923,13 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         obs = plan.observability,
         seed = plan.seed,
         reuse = reuse_note(plan, report),
-        re = report.episodes.0,
+        re = report.episodes.0 - report.scripted.map_or(0, |s| s.episodes),
+        script_setting = script_setting(plan, report),
+        script_stage = report.scripted.map_or(String::new(), |s| format!(
+            "| scripted episodes | {:.0} | success {:.1}% |\n",
+            s.wall_s,
+            100.0 * s.success
+        )),
         ge = greedy_count,
         eps = plan.greedy_epsilon,
         hold = plan.exploration_hold,

@@ -110,6 +110,33 @@ fn a_script_alone_is_something_to_evaluate_and_a_bad_one_is_named() {
 }
 
 #[test]
+fn a_training_script_needs_its_episode_count_and_the_count_its_script() {
+    let base = ["--task", "t", "--out", "o"];
+    let plan = TrainCli::parse(&args(&base)).unwrap().plan;
+    assert!(plan.script.is_none(), "the paper's scheme by default");
+    let both = [
+        &base[..],
+        &["--script", "insert:4", "--script-episodes", "30"],
+    ]
+    .concat();
+    let (script, episodes) = TrainCli::parse(&args(&both)).unwrap().plan.script.unwrap();
+    assert_eq!((script.to_string(), episodes), ("insert:4".to_string(), 30));
+    for alone in [
+        &["--script", "insert:4"][..],
+        &["--script-episodes", "30"][..],
+        &["--script", "insert:4", "--script-episodes", "0"][..],
+    ] {
+        let e = TrainCli::parse(&args(&[&base[..], alone].concat()))
+            .err()
+            .unwrap();
+        assert!(e.contains("go together"), "{alone:?}: {e}");
+    }
+    let bad = [&base[..], &["--script", "insert", "--script-episodes", "3"]].concat();
+    let e = TrainCli::parse(&args(&bad)).err().unwrap();
+    assert!(e.starts_with("--script: "), "{e}");
+}
+
+#[test]
 fn the_filter_substeps_default_to_the_estimators_and_refuse_zero() {
     let default = estimator::EstimatorConfig::default().solver_iterations;
     let eval = EvalCli::parse(&args(&["--task", "t"])).unwrap();

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use super::{Flags, checked_estimator};
 use crate::dqn::DqnSettings;
+use crate::episode::script::Script;
 use crate::episode::{Observability, RunnerSettings};
 use crate::train::TrainingPlan;
 
@@ -28,6 +29,9 @@ options:
                              final network [0]
   --mirror-components BOOL   also train on each belief episode with its two components
                              swapped (the task does not depend on their order) [false]
+  --script STEPS             a hand-written sequence whose episodes join the random ones in
+                             the first data set (as for proprio-eval --script; decision 0020)
+  --script-episodes N        how many, with --script [0]
   --epsilon X                exploration in the greedy episodes [0.1]
   --exploration-hold N       keep each random controller (random episodes, exploration) for
                              1..=N decisions, drawn uniformly; for controllers that need more
@@ -127,6 +131,8 @@ impl TrainCli {
                 "--roughening-shrinks",
                 "--roughening-contact-wait",
                 "--inconsistency-rise",
+                "--script",
+                "--script-episodes",
             ],
             USAGE,
         )?;
@@ -174,6 +180,7 @@ impl TrainCli {
                 gamma: dqn.gamma,
             },
             reuse: flags.optional("--reuse")?,
+            script: script(&flags)?,
         };
         if plan.runner.estimator.particles < 2 || plan.threads == 0 {
             return Err("--particles must be at least 2 and --threads at least 1".into());
@@ -192,5 +199,18 @@ impl TrainCli {
             name: flags.text("--name").map(str::to_string),
             plan,
         })
+    }
+}
+
+/// `--script` with `--script-episodes`: both or neither.
+fn script(flags: &Flags) -> Result<Option<(Script, usize)>, String> {
+    let episodes: usize = flags.get("--script-episodes", 0)?;
+    match (flags.text("--script"), episodes) {
+        (None, 0) => Ok(None),
+        (Some(text), n) if n > 0 => {
+            let script = text.parse().map_err(|e| format!("--script: {e}"))?;
+            Ok(Some((script, n)))
+        }
+        _ => Err("--script and --script-episodes N (N >= 1) go together".into()),
     }
 }
