@@ -499,8 +499,8 @@ mod tests {
     }
 
     /// The client ramps the joints, its replies stop for `gap` periods (late, so not taken),
-    /// and it resumes where its ramp has got to. Returns how far the robot ran past the command
-    /// it held during the gap, and past the final command after the gap.
+    /// and its next command is where its ramp has got to, held from then on. Returns how far
+    /// the robot ran past the command it held during the gap, and past that last command.
     fn ramp_with_a_gap(gap: u32) -> (f64, f64) {
         let mut fake = commanding_fake();
         let start = fake.robot.q_true();

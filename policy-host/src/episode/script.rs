@@ -3,7 +3,8 @@
 //! decisions it is kept; the steps repeat until the episode ends, and every decision takes the
 //! step's target at the heaviest mode of the belief at that moment. It shows what the
 //! controllers and the filter reach with a fixed way of probing, so that a learned policy's
-//! shortfall can be told apart from theirs (`docs/decisions/0020-scripted-probes.md`).
+//! shortfall can be told apart from theirs, and its episodes can join a training run's first
+//! data set as demonstrations (`docs/decisions/0020-scripted-probes.md`).
 
 use std::fmt;
 use std::str::FromStr;
