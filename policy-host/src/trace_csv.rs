@@ -78,12 +78,7 @@ pub fn header(columns: Columns) -> String {
 /// The rows of `episodes` under `method`; `columns` fixes the number of mode and Q-value
 /// columns (missing modes and values are left empty).
 pub fn rows(task: &Task, method: &str, columns: Columns, episodes: &[Episode]) -> String {
-    let names: Vec<&str> = task
-        .controllers
-        .targets
-        .iter()
-        .map(|t| t.name.as_str())
-        .collect();
+    let names = task.controllers.target_names();
     let mut out = String::new();
     for episode in episodes {
         let Some(start) = episode.trace.first() else {

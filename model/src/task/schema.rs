@@ -130,6 +130,13 @@ pub struct ControllersSpec {
     pub transit: Option<TransitSpec>,
 }
 
+impl ControllersSpec {
+    /// The targets' names, in the order of their controller indices within a mode.
+    pub fn target_names(&self) -> Vec<&str> {
+        self.targets.iter().map(|t| t.name.as_str()).collect()
+    }
+}
+
 /// A guarded approach, in the frame of the target's object mode (z up from the object).
 ///
 /// Let d be the TCP's horizontal distance to the target and z its height. The controller drives

@@ -116,12 +116,7 @@ impl ResolvedScript {
                 step: format!("{}:0", step.target),
             });
         }
-        let names: Vec<&str> = task
-            .controllers
-            .targets
-            .iter()
-            .map(|t| t.name.as_str())
-            .collect();
+        let names = task.controllers.target_names();
         let steps = script
             .steps
             .iter()
