@@ -850,6 +850,19 @@ fn reuse_note(plan: &TrainingPlan, report: &TrainingReport) -> String {
     )
 }
 
+/// Each greedy round's success rate, for the report; a run that only retrains plays none.
+fn round_successes(report: &TrainingReport) -> String {
+    if report.greedy_success.is_empty() {
+        return "no rounds played".to_string();
+    }
+    let rates: Vec<String> = report
+        .greedy_success
+        .iter()
+        .map(|s| format!("{:.1}%", 100.0 * s))
+        .collect();
+    format!("success by round {}", rates.join(", "))
+}
+
 /// The validation's result and choice, for the report.
 fn validation_note(report: &TrainingReport) -> String {
     let (Some(success), Some(chosen)) = (report.validation_success, report.chosen) else {
@@ -914,7 +927,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
          | stage | wall time (s) | result |\n|---|---|---|\n\
          | random episodes | {random_s:.0} | success {rs:.1}% |\n{script_stage}\
          | first training | {first_s:.0} | TD loss {l0} → {l1} |\n\
-         | greedy episodes | {greedy_s:.0} | success by round {gs}{validation} |\n\
+         | greedy episodes | {greedy_s:.0} | {gs}{validation} |\n\
          | training after the rounds | {final_s:.0} | TD loss → {l2_loss} |\n\
          | **total** | **{total_s:.0}** | {tr} + {tg} transitions |\n\n\
          ![training curve]({name}.training.png)\n",
@@ -951,12 +964,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
             .map_or_else(|| "the task's".to_string(), |n| n.to_string()),
         threads = plan.threads,
         rs = 100.0 * report.random_success,
-        gs = report
-            .greedy_success
-            .iter()
-            .map(|s| format!("{:.1}%", 100.0 * s))
-            .collect::<Vec<_>>()
-            .join(", "),
+        gs = round_successes(report),
         rounds = report.greedy_success.len(),
         validation = validation_note(report),
         mirror = plan.mirror_components,

@@ -118,6 +118,11 @@ fn the_first_network_learns_from_reused_greedy_episodes_too() {
         "{report_both}"
     );
     assert!(report_both.contains("| gradient steps (first, final) | 500, 250 |"));
+    // Only retraining plays no round, and the report says so rather than an empty list.
+    for report in [&report_random, &report_both] {
+        assert!(report.contains("| no rounds played"), "{report}");
+        assert!(!report.contains("success by round"), "{report}");
+    }
     for dir in ["random", "both", "out-random", "out-both"] {
         let _ = std::fs::remove_dir_all(temp_dir(dir));
     }
