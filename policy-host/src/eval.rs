@@ -121,6 +121,8 @@ pub struct EvalPlan {
     pub measurement_sigma_deg: Option<f64>,
     /// What the estimator changes of its defaults.
     pub filter: FilterOverrides,
+    /// Record every particle at every decision in the episodes' traces.
+    pub trace_particles: bool,
 }
 
 impl EvalPlan {
@@ -186,6 +188,7 @@ pub fn evaluate(
         estimator: plan.estimator_config(),
         rt: rt_loop::config::RtConfig::default(),
         measurement_sigma_rad: plan.measurement_sigma_deg.map(f64::to_radians),
+        trace_particles: plan.trace_particles,
     };
     let runner = EpisodeRunner::new(task, settings.clone())?;
     let dt_s = task.physics.dt_s;

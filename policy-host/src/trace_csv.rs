@@ -13,6 +13,14 @@
 //! steps since the decision before, of the best particle's χ² over the joints (how well the
 //! likeliest hypothesis explained the encoders; `NaN` without a filter), and
 //! `reseeded` the particles drawn anew from the prior in those steps.
+//!
+//! `proprio-eval --particle-trace` writes the filter's particles beside, one row per particle
+//! and decision: `method, seed, decision, particle, object_x_m, object_y_m, object_yaw_rad,
+//! weight, tcp_z_m, shared_arm`. The weights of a decision's particles sum to 1; `tcp_z_m` is
+//! the height of the tool on the particle's own arm, which tells a particle whose peg rests on
+//! a face from one whose peg hangs free (`shared_arm` 1: the free-space arm all unblocked
+//! particles share). It shows what the modes summarise: where the hypotheses are, and which
+//! of them explain the encoders.
 
 use std::fmt::Write;
 use std::io::Write as _;
@@ -49,13 +57,64 @@ impl TraceFile {
 
     /// Appends the rows of `episodes` under `method`.
     pub fn append(&self, task: &Task, method: &str, episodes: &[Episode]) -> Result<(), String> {
-        let text = rows(task, method, self.columns, episodes);
-        std::fs::OpenOptions::new()
-            .append(true)
-            .open(&self.path)
-            .and_then(|mut f| f.write_all(text.as_bytes()))
-            .map_err(|e| format!("{}: {e}", self.path.display()))
+        append_to(&self.path, &rows(task, method, self.columns, episodes))
     }
+}
+
+/// A particle trace file, written a method at a time like [`TraceFile`].
+pub struct ParticleTraceFile {
+    path: PathBuf,
+}
+
+/// The particle trace's header line.
+pub const PARTICLE_HEADER: &str = "method,seed,decision,particle,object_x_m,object_y_m,\
+                                   object_yaw_rad,weight,tcp_z_m,shared_arm\n";
+
+impl ParticleTraceFile {
+    /// Creates (or truncates) `path` and writes the header.
+    pub fn create(path: &Path) -> Result<Self, String> {
+        std::fs::write(path, PARTICLE_HEADER).map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Appends the particles of `episodes` under `method`.
+    pub fn append(&self, method: &str, episodes: &[Episode]) -> Result<(), String> {
+        append_to(&self.path, &particle_rows(method, episodes))
+    }
+}
+
+fn append_to(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .and_then(|mut f| f.write_all(text.as_bytes()))
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The particle rows of `episodes` under `method`: every particle of every decision.
+pub fn particle_rows(method: &str, episodes: &[Episode]) -> String {
+    let mut out = String::new();
+    for episode in episodes {
+        for (decision, trace) in episode.trace.iter().enumerate() {
+            for (k, p) in trace.particles.iter().enumerate() {
+                let o = &p.object;
+                let _ = writeln!(
+                    out,
+                    "{method},{},{decision},{k},{:.5},{:.5},{:.4},{:.6e},{:.5},{}",
+                    episode.seed,
+                    o.xyz_m[0],
+                    o.xyz_m[1],
+                    o.yaw_rad,
+                    p.weight,
+                    p.tcp_z_m,
+                    u8::from(p.shared_arm),
+                );
+            }
+        }
+    }
+    out
 }
 
 /// The header line for traces with `columns`.
@@ -213,6 +272,7 @@ mod tests {
                 reseeded: 75,
             },
             q_values,
+            particles: Vec::new(),
         }
     }
 
@@ -263,5 +323,39 @@ mod tests {
         assert_eq!(last[15], "0.10000", "the one mode is 10 cm from the truth");
         assert_eq!(&last[18..20], &["7.250", "75"], "the filter's fit");
         assert_eq!(&last[last.len() - 7..], &["", "", "", "", "", "", ""]);
+    }
+
+    #[test]
+    fn one_particle_row_per_particle_and_decision() {
+        let particle = |x: f64, weight: f64, shared_arm: bool| crate::episode::ParticleTrace {
+            object: planar(x, 0.01),
+            weight,
+            tcp_z_m: 0.05,
+            shared_arm,
+        };
+        let mut first = trace(0.6, Vec::new());
+        first.particles = vec![particle(0.61, 0.75, true), particle(0.59, 0.25, false)];
+        let episode = Episode {
+            seed: 7,
+            outcome: Outcome::Timeout,
+            observations: vec![vec![], vec![]],
+            actions: vec![1],
+            steps: 100,
+            starved_steps: 0,
+            fallback_cycles: 0,
+            trace: vec![first, trace(0.6, Vec::new())],
+        };
+        let text = PARTICLE_HEADER.to_string() + &particle_rows("proposed", &[episode]);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines.len(),
+            3,
+            "two particles at the first decision, none recorded after"
+        );
+        assert!(lines.iter().all(|l| l.split(',').count() == 10));
+        assert_eq!(
+            lines[2],
+            "proposed,7,0,1,0.59000,0.01000,0.0000,2.500000e-1,0.05000,0"
+        );
     }
 }

@@ -96,6 +96,18 @@ fn an_evaluation_needs_something_to_evaluate() {
 }
 
 #[test]
+fn a_particle_trace_turns_the_particles_recording_on() {
+    let plain = EvalCli::parse(&args(&["--task", "t", "--trace", "d.csv"])).unwrap();
+    assert!(!plain.plan.trace_particles && plain.particle_trace.is_none());
+    let traced = EvalCli::parse(&args(&["--task", "t", "--particle-trace", "p.csv"])).unwrap();
+    assert!(traced.plan.trace_particles);
+    assert_eq!(
+        traced.particle_trace.unwrap(),
+        std::path::PathBuf::from("p.csv")
+    );
+}
+
+#[test]
 fn a_script_alone_is_something_to_evaluate_and_a_bad_one_is_named() {
     let only = ["--task", "t", "--no-random", "true", "--script"];
     let cli = EvalCli::parse(&args(&[&only[..], &["probe +y edge:5,insert:16"]].concat())).unwrap();

@@ -31,6 +31,7 @@ fn settings(observability: Observability, particles: usize) -> RunnerSettings {
         },
         rt: rt_loop::config::RtConfig::default(),
         measurement_sigma_rad: None,
+        trace_particles: false,
     }
 }
 
@@ -458,4 +459,48 @@ fn the_holes_floor_tells_a_peg_in_it_from_a_peg_beside_the_part() {
         assert_eq!(outcome, Outcome::Timeout, "through, seed {seed}");
         assert!(away > 0.3, "through, seed {seed}: {away} of the heft away");
     }
+}
+
+#[test]
+fn the_particle_trace_holds_every_particle_with_weights_that_sum_to_one() {
+    let mut peg = task("peg-in-hole-guarded.toml");
+    peg.episode.max_actions = 3;
+    let mut traced = settings(Observability::Partial, 20);
+    traced.trace_particles = true;
+    let mut runner = EpisodeRunner::new(&peg, traced).unwrap();
+    let episode = runner.run(4, &mut Script(vec![7], 0)).unwrap();
+    assert_eq!(
+        episode.trace.len(),
+        4,
+        "three decisions and the last observation"
+    );
+    for (k, trace) in episode.trace.iter().enumerate() {
+        assert_eq!(trace.particles.len(), 20, "decision {k}");
+        let total: f64 = trace.particles.iter().map(|p| p.weight).sum();
+        assert!(
+            (total - 1.0).abs() < 1e-9,
+            "decision {k}: weights sum to {total}"
+        );
+        assert!(trace.particles.iter().all(|p| p.weight >= 0.0
+            && p.tcp_z_m.is_finite()
+            && p.object.xyz_m.iter().all(|v| v.is_finite())));
+    }
+    // Drawn from the prior at the start, all on the shared arm at the tool's height.
+    let first = &episode.trace[0];
+    assert!(first.particles.iter().all(|p| p.shared_arm));
+    let spread_m = first
+        .particles
+        .iter()
+        .map(|p| (p.tcp_z_m - first.particles[0].tcp_z_m).abs())
+        .fold(0.0, f64::max);
+    assert!(spread_m < 1e-9, "one shared arm: {spread_m} m apart");
+    // The same episode without the option records none and is otherwise the same.
+    let mut runner = EpisodeRunner::new(&peg, settings(Observability::Partial, 20)).unwrap();
+    let plain = runner.run(4, &mut Script(vec![7], 0)).unwrap();
+    assert!(plain.trace.iter().all(|t| t.particles.is_empty()));
+    assert_eq!(plain.actions, episode.actions);
+    assert_eq!(
+        plain.trace.last().unwrap().object_true,
+        episode.trace.last().unwrap().object_true
+    );
 }

@@ -28,6 +28,7 @@ fn plan() -> EvalPlan {
         switch_margin: 0.0,
         measurement_sigma_deg: None,
         filter: FilterOverrides::default(),
+        trace_particles: false,
     }
 }
 

@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use policy_host::cli::eval::EvalCli;
 use policy_host::eval::{TableContext, evaluate, markdown};
-use policy_host::trace_csv::{Columns, TraceFile};
+use policy_host::trace_csv::{Columns, ParticleTraceFile, TraceFile};
 
 fn main() -> ExitCode {
     policy_host::cli::main_of("proprio-eval", EvalCli::parse, run)
@@ -22,6 +22,11 @@ fn run(cli: EvalCli) -> Result<(), String> {
         .trace
         .as_deref()
         .map(|path| TraceFile::create(path, columns))
+        .transpose()?;
+    let particle_trace = cli
+        .particle_trace
+        .as_deref()
+        .map(ParticleTraceFile::create)
         .transpose()?;
     let context = TableContext {
         task_file: &cli.task,
@@ -42,6 +47,9 @@ fn run(cli: EvalCli) -> Result<(), String> {
         results.push(result);
         if let Some(trace) = &trace {
             trace.append(&task, method.label(), &episodes)?;
+        }
+        if let Some(particle_trace) = &particle_trace {
+            particle_trace.append(method.label(), &episodes)?;
         }
         table = markdown(&context, &results);
         if let Some(path) = &cli.out {

@@ -54,7 +54,10 @@ options:
                              rewritten after each method, so an interrupted run keeps the
                              methods it finished
   --trace FILE               write every decision of every episode as CSV (true object pose,
-                             the modes, the controller chosen): see policy_host::trace_csv";
+                             the modes, the controller chosen): see policy_host::trace_csv
+  --particle-trace FILE      write every particle of the filter at every decision as CSV
+                             (object pose, weight, its arm's tool height): large, meant for
+                             one episode at a time; see policy_host::trace_csv";
 
 /// What the command line says.
 pub struct EvalCli {
@@ -70,6 +73,8 @@ pub struct EvalCli {
     pub out: Option<PathBuf>,
     /// Where the decision traces go.
     pub trace: Option<PathBuf>,
+    /// Where the particle traces go.
+    pub particle_trace: Option<PathBuf>,
 }
 
 impl EvalCli {
@@ -94,6 +99,7 @@ impl EvalCli {
                 "--switch-margin",
                 "--out",
                 "--trace",
+                "--particle-trace",
                 "--measurement-sigma-deg",
                 "--filter-substeps",
                 "--roughening",
@@ -131,6 +137,7 @@ impl EvalCli {
             switch_margin: flags.switch_margin()?,
             measurement_sigma_deg: flags.optional_sigma_deg("--measurement-sigma-deg")?,
             filter: flags.filter_overrides()?,
+            trace_particles: flags.text("--particle-trace").is_some(),
         };
         checked_estimator(plan.estimator_config())?;
         let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
@@ -155,6 +162,7 @@ impl EvalCli {
             encoder_sigma_scale,
             out: flags.optional("--out")?,
             trace: flags.optional("--trace")?,
+            particle_trace: flags.optional("--particle-trace")?,
         })
     }
 }

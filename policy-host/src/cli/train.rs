@@ -170,6 +170,7 @@ impl TrainCli {
                 measurement_sigma_rad: flags
                     .optional_sigma_deg("--measurement-sigma-deg")?
                     .map(f64::to_radians),
+                trace_particles: false,
             },
             threads: flags.get("--threads", 2)?,
             seed: flags.get("--seed", 1)?,

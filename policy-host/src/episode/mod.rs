@@ -31,7 +31,7 @@ pub mod trace;
 
 pub use chooser::{Chooser, Decision};
 pub use observe::{FilterFit, Observability};
-pub use trace::DecisionTrace;
+pub use trace::{DecisionTrace, ParticleTrace};
 
 /// Settings of the runner beyond the task.
 #[derive(Clone, Debug)]
@@ -46,6 +46,9 @@ pub struct RunnerSettings {
     /// sigma, the same the filter assumes in its likelihood. The paper's σ_nom is the filter's
     /// assumption; real encoders are far more precise.
     pub measurement_sigma_rad: Option<f64>,
+    /// Record every particle at every decision in the traces (`DecisionTrace::particles`):
+    /// for following the filter through one episode; it costs memory in long runs.
+    pub trace_particles: bool,
 }
 
 /// How an episode ended.
@@ -390,6 +393,9 @@ impl Run {
             &self.observer.controller_belief(belief),
         );
         trace.filter_fit = self.observer.take_fit();
+        if runner.settings.trace_particles {
+            trace.particles = self.observer.particles();
+        }
         trace
     }
 

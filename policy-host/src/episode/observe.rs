@@ -15,6 +15,7 @@ use shm_types::{Belief, MessageKind, MsgHeader, StepRecord};
 use sim::World;
 
 use super::EpisodeError;
+use super::trace::{ParticleTrace, PlanarPose};
 use crate::features::FeatureLayout;
 
 /// What the policy and the controllers see.
@@ -136,6 +137,33 @@ impl Observer {
             },
             reseeded: sums.reseeded,
         }
+    }
+
+    /// Every particle of the filter now, its weight normalised; empty without a filter.
+    pub(super) fn particles(&self) -> Vec<ParticleTrace> {
+        let Some(filter) = &self.filter else {
+            return Vec::new();
+        };
+        let particles = filter.particles();
+        let top = particles
+            .iter()
+            .map(|p| p.log_weight)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let total: f64 = particles.iter().map(|p| (p.log_weight - top).exp()).sum();
+        particles
+            .iter()
+            .map(|p| ParticleTrace {
+                object: PlanarPose::of(&p.state.pose_world_object),
+                weight: (p.log_weight - top).exp() / total,
+                tcp_z_m: filter
+                    .robot()
+                    .forward(&p.state.q_rad)
+                    .pose_world_tcp
+                    .translation
+                    .z,
+                shared_arm: p.shared_arm,
+            })
+            .collect()
     }
 
     /// The belief the controllers are built on.

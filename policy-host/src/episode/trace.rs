@@ -42,6 +42,20 @@ pub struct ModeTrace {
     pub object: PlanarPose,
 }
 
+/// One particle of the filter at a decision: its object pose, its weight and where its own arm
+/// holds the tool.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParticleTrace {
+    /// The object pose the particle stands for.
+    pub object: PlanarPose,
+    /// Its normalised weight (the particles' weights sum to 1).
+    pub weight: f64,
+    /// The height of the tool-centre point of its arm in the world frame (m).
+    pub tcp_z_m: f64,
+    /// Whether its arm is the shared free-space arm (no contact deflects it).
+    pub shared_arm: bool,
+}
+
 /// The state of the episode at one decision.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DecisionTrace {
@@ -62,6 +76,9 @@ pub struct DecisionTrace {
     /// The chooser's Q-values at this decision, one per controller; empty for a chooser
     /// without them (random switching) and after the last decision.
     pub q_values: Vec<f32>,
+    /// Every particle of the filter, with `RunnerSettings::trace_particles`; empty otherwise
+    /// and without a filter.
+    pub particles: Vec<ParticleTrace>,
 }
 
 impl DecisionTrace {
@@ -89,6 +106,7 @@ impl DecisionTrace {
             effective_sample_size: controller_belief.effective_sample_size,
             filter_fit: FilterFit::default(),
             q_values: Vec::new(),
+            particles: Vec::new(),
         }
     }
 
@@ -136,6 +154,7 @@ mod tests {
             effective_sample_size: 1.0,
             filter_fit: FilterFit::default(),
             q_values: Vec::new(),
+            particles: Vec::new(),
         };
         assert!((trace.nearest_mode_error_m().unwrap() - 0.05).abs() < 1e-12);
         let empty = DecisionTrace {
