@@ -485,8 +485,20 @@ fn the_particle_trace_holds_every_particle_with_weights_that_sum_to_one() {
             && p.tcp_z_m.is_finite()
             && p.object.xyz_m.iter().all(|v| v.is_finite())));
     }
-    // Drawn from the prior at the start, all on the shared arm at the tool's height.
+    // At the start: the prior's draws (its two modes 8 cm apart in y, 1.5 cm wide), all on the
+    // one shared arm.
     let first = &episode.trace[0];
+    let ys_m: Vec<f64> = first.particles.iter().map(|p| p.object.xyz_m[1]).collect();
+    let y_range_m = ys_m.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - ys_m.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(y_range_m > 0.04, "the particles span {y_range_m} m in y");
+    assert!(
+        first
+            .particles
+            .iter()
+            .all(|p| (p.object.xyz_m[0] - 0.6).abs() < 0.075),
+        "every x within 5 sigma of the prior's 0.6 m"
+    );
     assert!(first.particles.iter().all(|p| p.shared_arm));
     let spread_m = first
         .particles
