@@ -276,6 +276,25 @@ mod tests {
         }
     }
 
+    /// An episode of one decision (`action`) and the last observation.
+    fn one_decision(
+        seed: u64,
+        outcome: Outcome,
+        action: u32,
+        trace: [DecisionTrace; 2],
+    ) -> Episode {
+        Episode {
+            seed,
+            outcome,
+            observations: vec![vec![], vec![]],
+            actions: vec![action],
+            steps: 100,
+            starved_steps: 0,
+            fallback_cycles: 0,
+            trace: Vec::from(trace),
+        }
+    }
+
     #[test]
     fn one_row_per_observation_with_the_push_and_the_chosen_target() {
         let task = Task::load(
@@ -283,19 +302,15 @@ mod tests {
                 .join("../assets/tasks/peg-in-hole.toml"),
         )
         .unwrap();
-        let episode = Episode {
-            seed: 3,
-            outcome: Outcome::ObjectLost,
-            observations: vec![vec![], vec![]],
-            actions: vec![11],
-            steps: 100,
-            starved_steps: 0,
-            fallback_cycles: 0,
-            trace: vec![
+        let episode = one_decision(
+            3,
+            Outcome::ObjectLost,
+            11,
+            [
                 trace(0.6, vec![-40.0, -41.5, -42.25]),
                 trace(0.7, Vec::new()),
             ],
-        };
+        );
         let columns = Columns {
             modes: 2,
             controllers: 3,
@@ -335,16 +350,7 @@ mod tests {
         };
         let mut first = trace(0.6, Vec::new());
         first.particles = vec![particle(0.61, 0.75, true), particle(0.59, 0.25, false)];
-        let episode = Episode {
-            seed: 7,
-            outcome: Outcome::Timeout,
-            observations: vec![vec![], vec![]],
-            actions: vec![1],
-            steps: 100,
-            starved_steps: 0,
-            fallback_cycles: 0,
-            trace: vec![first, trace(0.6, Vec::new())],
-        };
+        let episode = one_decision(7, Outcome::Timeout, 1, [first, trace(0.6, Vec::new())]);
         let text = PARTICLE_HEADER.to_string() + &particle_rows("proposed", &[episode]);
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(
