@@ -145,16 +145,13 @@ impl Observer {
             return Vec::new();
         };
         let particles = filter.particles();
-        let top = particles
-            .iter()
-            .map(|p| p.log_weight)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let total: f64 = particles.iter().map(|p| (p.log_weight - top).exp()).sum();
+        let (weights, total) = relative_weights(particles);
         particles
             .iter()
-            .map(|p| ParticleTrace {
+            .zip(weights)
+            .map(|(p, w)| ParticleTrace {
                 object: PlanarPose::of(&p.state.pose_world_object),
-                weight: (p.log_weight - top).exp() / total,
+                weight: w / total,
                 tcp_z_m: filter
                     .robot()
                     .forward(&p.state.q_rad)
@@ -239,10 +236,8 @@ fn fill_point(belief: &mut Belief, point: &(Vec<f64>, Isometry3<f64>)) {
     belief.entropy_upper_bound_nat = 0.5 * d * (2.837877066409345 + POINT_VARIANCE.ln());
 }
 
-/// The weighted mean of the particles: joints, position, and the chordal mean orientation.
-fn maximum_likelihood(filter: &ParticleFilter) -> (Vec<f64>, Isometry3<f64>) {
-    let particles = filter.particles();
-    let dof = filter.robot().dof();
+/// The particles' weights relative to the likeliest one's, and their sum.
+fn relative_weights(particles: &[estimator::particle::Particle]) -> (Vec<f64>, f64) {
     let max = particles
         .iter()
         .map(|p| p.log_weight)
@@ -251,7 +246,15 @@ fn maximum_likelihood(filter: &ParticleFilter) -> (Vec<f64>, Isometry3<f64>) {
         .iter()
         .map(|p| (p.log_weight - max).exp())
         .collect();
-    let total: f64 = weights.iter().sum();
+    let total = weights.iter().sum();
+    (weights, total)
+}
+
+/// The weighted mean of the particles: joints, position, and the chordal mean orientation.
+fn maximum_likelihood(filter: &ParticleFilter) -> (Vec<f64>, Isometry3<f64>) {
+    let particles = filter.particles();
+    let dof = filter.robot().dof();
+    let (weights, total) = relative_weights(particles);
     let mut q = vec![0.0; dof];
     let mut position = Vector3::zeros();
     for (p, w) in particles.iter().zip(&weights) {
