@@ -13,11 +13,13 @@
 //! - [`network`]: the Q-network, its backpropagation and Adam; [`dqn`]: double Q-learning;
 //! - [`dataset`]: rollouts on disk and their transitions; [`train`]: the two-step scheme;
 //! - [`onnx`]: export of a trained network; [`eval`]: the paper's comparison tables;
+//!   [`compare`]: two evaluations of the same seeds, episode by episode;
 //! - [`plot`], [`progress`]: the training curve as PNG, progress on long runs;
 //! - [`cli`]: the command lines of the binaries.
 
 pub mod augment;
 pub mod cli;
+pub mod compare;
 pub mod dataset;
 pub mod dqn;
 pub mod episode;

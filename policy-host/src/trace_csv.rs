@@ -341,6 +341,36 @@ mod tests {
     }
 
     #[test]
+    fn the_comparison_reads_back_each_episodes_outcome_and_last_time() {
+        let task = Task::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../assets/tasks/peg-in-hole.toml"),
+        )
+        .unwrap();
+        let mut last = trace(0.6, Vec::new());
+        last.time_s = 31.5;
+        let episodes = [
+            one_decision(4, Outcome::Success, 2, [trace(0.6, vec![1.0]), last]),
+            one_decision(
+                5,
+                Outcome::LoadLimit,
+                3,
+                [trace(0.6, vec![1.0]), trace(0.6, vec![])],
+            ),
+        ];
+        let columns = Columns {
+            modes: 2,
+            controllers: 20,
+        };
+        let text = header(columns) + &rows(&task, "DQN+MLE", columns, &episodes);
+        let read = crate::compare::Evaluation::from_trace(&text, None).unwrap();
+        assert_eq!(read.method, "DQN+MLE");
+        assert_eq!(read.successes(), 1);
+        assert_eq!(read.episodes[&4].time_s, 31.5);
+        assert_eq!(read.episodes[&5].outcome, "load_limit");
+    }
+
+    #[test]
     fn one_particle_row_per_particle_and_decision() {
         let particle = |x: f64, weight: f64, shared_arm: bool| crate::episode::ParticleTrace {
             object: planar(x, 0.01),

@@ -1,5 +1,6 @@
 //! The command lines refuse what they cannot use, naming the option.
 
+use policy_host::cli::compare::CompareCli;
 use policy_host::cli::eval::EvalCli;
 use policy_host::cli::host::HostCli;
 use policy_host::cli::train::TrainCli;
@@ -388,4 +389,25 @@ fn an_evaluation_split_at_first_episode_covers_the_whole_ones_seeds() {
         .err()
         .unwrap();
     assert!(e.contains("--first-episode"), "{e}");
+}
+
+#[test]
+fn a_comparison_needs_both_traces_and_takes_a_method_for_each() {
+    let ok = CompareCli::parse(&args(&[
+        "--baseline",
+        "a.csv",
+        "--candidate",
+        "b.csv",
+        "--candidate-method",
+        "DQN+MLE",
+    ]))
+    .unwrap();
+    assert_eq!(ok.baseline_method, None);
+    assert_eq!(ok.candidate_method.as_deref(), Some("DQN+MLE"));
+    let missing = CompareCli::parse(&args(&["--baseline", "a.csv"]))
+        .err()
+        .unwrap();
+    assert!(missing.starts_with("--candidate is required"), "{missing}");
+    let unknown = CompareCli::parse(&args(&["--seed", "1"])).err().unwrap();
+    assert!(unknown.starts_with("unknown option --seed"), "{unknown}");
 }

@@ -1,8 +1,9 @@
 //! The command lines of the policy-host binaries: `proprio-policy-host` (the process),
-//! `proprio-train` and `proprio-eval`. Every option takes one value (`--flag VALUE`); an
-//! unknown option, a missing value or a value of the wrong kind is an error that names the
-//! option and prints the usage.
+//! `proprio-train`, `proprio-eval` and `proprio-compare`. Every option takes one value
+//! (`--flag VALUE`); an unknown option, a missing value or a value of the wrong kind is an
+//! error that names the option and prints the usage.
 
+pub mod compare;
 pub mod eval;
 pub mod host;
 pub mod train;
