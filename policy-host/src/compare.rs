@@ -617,7 +617,7 @@ mod tests {
         let mle = Evaluation::from_trace(&text, Some("DQN+MLE")).unwrap();
         assert_eq!(mle.successes(), 0);
         assert!(matches!(
-            Evaluation::from_trace(&text, Some("random")),
+            Evaluation::from_trace(&text, Some("random controllers")),
             Err(CompareError::NoSuchMethod { .. })
         ));
     }
