@@ -138,6 +138,8 @@ fn transit_values_name_field_and_expectation() {
             "transit.lift_band_m",
             "less than height_m",
         ),
+        ("hold_s = 3.0", "hold_s = -3.0", "transit.hold_s", ">= 0"),
+        ("hold_s = 3.0", "hold_s = inf", "transit.hold_s", "finite"),
     ];
     for (from, to, field, expected) in cases {
         let shipped = shipped("peg-in-hole-guarded.toml");

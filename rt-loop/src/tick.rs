@@ -12,7 +12,7 @@ use shm_types::{Belief, CommandMode, ControllerChoice, JointCommand, JointState}
 
 use crate::config::SafeMode;
 use crate::controllers::cartesian::{self, CartesianParams, TaskError};
-use crate::controllers::grid::{GridTarget, TargetGrid, ToolAt};
+use crate::controllers::grid::{GridTarget, Leg, TargetGrid, ToolAt};
 use crate::controllers::limits::{LimitParams, limit_rows};
 use crate::controllers::safe::{self, Retract};
 use crate::qp::{BoxQp, ClarabelQp, JointRows, QpFailure, QpProblem, QpSolver};
@@ -124,6 +124,9 @@ pub struct Cycle {
     ages: (Option<u64>, Option<u64>),
     /// The search's clock: controller `.0`'s search started at stamp `.1` (ns).
     search_since: Option<(u32, u64)>,
+    /// The move under way: controller `.0` began to cross at stamp `.1` (ns) and has not come
+    /// down yet.
+    crossing_since: Option<(u32, u64)>,
 }
 
 impl Cycle {
@@ -158,6 +161,7 @@ impl Cycle {
             clock,
             ages: (None, None),
             search_since: None,
+            crossing_since: None,
         }
     }
 
@@ -332,6 +336,7 @@ impl Cycle {
             self.warm_start = JointVector::zeros();
             self.tracking_error_filtered_rad = JointVector::zeros();
             self.search_since = None;
+            self.crossing_since = None;
         } else if state.header.seq > self.last_state_seq + 1 {
             self.counters.skipped_states += state.header.seq - self.last_state_seq - 1;
         }
@@ -387,7 +392,11 @@ impl Cycle {
         if choice.n_controllers as usize != expected {
             return Err(Fallback::ChoiceOutOfRange { index });
         }
-        if let Some(held) = self.held_by_search(&belief, state.header.stamp_ns) {
+        let stamp_ns = state.header.stamp_ns;
+        if let Some(held) = self
+            .held_by_search(&belief, stamp_ns)
+            .or_else(|| self.held_by_crossing(&belief, stamp_ns))
+        {
             return Ok(held);
         }
         let target = self
@@ -405,6 +414,30 @@ impl Cycle {
         let target = self.grid.target(belief, index).ok()?;
         let searching_s = stamp_ns.saturating_sub(since_ns) as f64 * 1e-9;
         (searching_s < target.search?.hold_s).then_some((index, target))
+    }
+
+    /// The controller, with its target, whose move still holds the choice: one that began to
+    /// cross less than the transit's `hold_s` ago and has not come down yet keeps running
+    /// whatever the latest choice says, so that a choice that flips between two targets every
+    /// decision does not keep the tool crossing between them.
+    fn held_by_crossing(&self, belief: &Belief, stamp_ns: u64) -> Option<Selection> {
+        let (index, since_ns) = self.crossing_since?;
+        let target = self.grid.target(belief, index).ok()?;
+        let crossing_s = stamp_ns.saturating_sub(since_ns) as f64 * 1e-9;
+        (crossing_s < self.grid.crossing_hold_s()).then_some((index, target))
+    }
+
+    /// Follows the move of controller `index` after this cycle's `leg`: a move starts when it
+    /// begins to cross, and ends when it has come down or its search has begun; the record of
+    /// another controller's move is dropped, so that an expired hold does not restart.
+    fn track_crossing(&mut self, index: u32, leg: Leg, stamp_ns: u64) {
+        let kept = self.crossing_since.filter(|(i, _)| *i == index);
+        self.crossing_since = match leg {
+            _ if self.search_since.is_some() => None,
+            Leg::Arrived => None,
+            Leg::Cross if kept.is_none() => Some((index, stamp_ns)),
+            _ => kept,
+        };
     }
 
     /// Builds and solves the Cartesian controller's QP at the reference, toward this cycle's goal
@@ -440,6 +473,7 @@ impl Cycle {
             (true, None) if goal.at_face => Some((index, stamp_ns)),
             (true, _) => self.search_since,
         };
+        self.track_crossing(index, goal.leg, stamp_ns);
         let goal = goal.pose;
         let error = cartesian::build_cost(
             &self.robot,

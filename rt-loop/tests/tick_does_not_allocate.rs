@@ -169,12 +169,14 @@ struct Counted {
     late: u64,
 }
 
-/// The cube task's controllers with guarded approaches (`[controllers.transit]`).
+/// The cube task's controllers with guarded approaches (`[controllers.transit]`) whose moves
+/// hold their controller.
 const GUARDED: Option<TransitSpec> = Some(TransitSpec {
     height_m: 0.12,
     capture_radius_m: 0.004,
     funnel_slope: 0.1,
     lift_band_m: 0.01,
+    hold_s: 2.0,
 });
 
 /// A search on every target that engages at any height below 1 m, so that every cycle that

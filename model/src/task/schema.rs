@@ -157,6 +157,11 @@ pub struct TransitSpec {
     /// How far below the crossing height a lift may end and the crossing begin (m).
     #[serde(default = "default_lift_band")]
     pub lift_band_m: f64,
+    /// Once a move has begun to cross, it keeps its controller, whatever the policy chooses,
+    /// until it has come down (within `lift_band_m` of the target's height, or onto a search's
+    /// face) or for at most this long (s). 0, the default: every choice goes through at once.
+    #[serde(default)]
+    pub hold_s: f64,
 }
 
 /// One Cartesian target of the grid.

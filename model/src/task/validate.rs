@@ -111,6 +111,7 @@ impl Task {
         self.positive("controllers.transit.capture_radius_m", t.capture_radius_m)?;
         self.non_negative("controllers.transit.funnel_slope", t.funnel_slope)?;
         self.non_negative("controllers.transit.lift_band_m", t.lift_band_m)?;
+        self.non_negative("controllers.transit.hold_s", t.hold_s)?;
         if t.lift_band_m >= t.height_m {
             return Err(self.invalid(
                 "controllers.transit.lift_band_m",

@@ -7,7 +7,8 @@
 //! approach to the target instead of the target itself (see [`waypoint`]); a target with an
 //! approach point is a touch, reached sideways from that point (see [`touch_waypoint`]). A target
 //! with a search circles and turns about itself while the descent onto it is blocked (see
-//! [`searched`]).
+//! [`searched`]). Each goal names the leg of its approach ([`Leg`]), from which the cycle
+//! holds a crossing move (the transit's `hold_s`).
 
 use model::task::{ControllersSpec, SearchSpec, TransitSpec};
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector2, Vector3};
@@ -66,6 +67,22 @@ pub struct Goal {
     /// Searching, and the measured TCP is no more than `fade_m` above the search's `engage_m`:
     /// the search's clock starts.
     pub at_face: bool,
+    /// Where the guarded approach is (always [`Leg::Arrived`] without a transit).
+    pub leg: Leg,
+}
+
+/// The legs of a guarded approach, in the order a move runs them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Leg {
+    /// Outside the funnel and low: straight up.
+    Lift,
+    /// Outside the funnel and high: across to above the target.
+    Cross,
+    /// In the funnel, more than `lift_band_m` above the target: down onto it.
+    Descend,
+    /// In the funnel within `lift_band_m` of the target's height, or beside a touch's approach
+    /// point: the move has come down (or there is no transit).
+    Arrived,
 }
 
 impl GridTarget {
@@ -87,19 +104,34 @@ pub fn waypoint(
     tcp: &Point3<f64>,
     target: &Isometry3<f64>,
 ) -> Isometry3<f64> {
+    guarded(transit, tcp, target).0
+}
+
+/// [`waypoint`], and the leg of the approach it belongs to.
+fn guarded(
+    transit: &TransitSpec,
+    tcp: &Point3<f64>,
+    target: &Isometry3<f64>,
+) -> (Isometry3<f64>, Leg) {
     let goal = target.translation.vector;
     let horizontal_m = (tcp.x - goal.x).hypot(tcp.y - goal.y);
     let below_m = (transit.height_m - tcp.z).max(0.0);
     let funnel_m = transit.capture_radius_m + transit.funnel_slope * below_m;
     if horizontal_m <= funnel_m {
-        return *target;
+        let leg = if tcp.z <= goal.z + transit.lift_band_m {
+            Leg::Arrived
+        } else {
+            Leg::Descend
+        };
+        return (*target, leg);
     }
-    let (x, y, z) = if tcp.z < transit.height_m - transit.lift_band_m {
-        (tcp.x, tcp.y, transit.height_m)
+    let (x, y, z, leg) = if tcp.z < transit.height_m - transit.lift_band_m {
+        (tcp.x, tcp.y, transit.height_m, Leg::Lift)
     } else {
-        (goal.x, goal.y, transit.height_m.max(goal.z))
+        (goal.x, goal.y, transit.height_m.max(goal.z), Leg::Cross)
     };
-    Isometry3::from_parts(Translation3::new(x, y, z), target.rotation)
+    let pose = Isometry3::from_parts(Translation3::new(x, y, z), target.rotation);
+    (pose, leg)
 }
 
 /// The waypoint, in the object frame, for a TCP at `tcp` heading to a touch: `target` reached
@@ -114,14 +146,24 @@ pub fn touch_waypoint(
     approach: &Point3<f64>,
     target: &Isometry3<f64>,
 ) -> Isometry3<f64> {
+    guarded_touch(transit, tcp, approach, target).0
+}
+
+/// [`touch_waypoint`], and the leg of the approach to the approach point it belongs to.
+fn guarded_touch(
+    transit: &TransitSpec,
+    tcp: &Point3<f64>,
+    approach: &Point3<f64>,
+    target: &Isometry3<f64>,
+) -> (Isometry3<f64>, Leg) {
     let goal = Point3::from(target.translation.vector);
     let beside = tcp.z <= approach.z + transit.lift_band_m
         && horizontal_distance_to_segment_m(tcp, approach, &goal) <= transit.capture_radius_m;
     if beside {
-        return *target;
+        return (*target, Leg::Arrived);
     }
     let approach_pose = Isometry3::from_parts(Translation3::from(approach.coords), target.rotation);
-    waypoint(transit, tcp, &approach_pose)
+    guarded(transit, tcp, &approach_pose)
 }
 
 /// `target`, in the object frame, moved by its search (the rule is in [`SearchSpec`]) for the
@@ -199,6 +241,12 @@ impl TargetGrid {
         })
     }
 
+    /// How long a move that has begun to cross keeps its controller at most (s): the transit's
+    /// `hold_s`, 0 without a transit.
+    pub fn crossing_hold_s(&self) -> f64 {
+        self.transit.map_or(0.0, |t| t.hold_s)
+    }
+
     /// Targets per object mode, n.
     pub fn per_mode(&self) -> usize {
         self.targets.len()
@@ -236,8 +284,8 @@ impl TargetGrid {
         let tcp = target
             .object
             .inverse_transform_point(&Point3::from(tool.reference_world_tcp.translation.vector));
-        let waypoint = match (&self.transit, &target.approach) {
-            (None, _) => target.in_object,
+        let (waypoint, leg) = match (&self.transit, &target.approach) {
+            (None, _) => (target.in_object, Leg::Arrived),
             (Some(transit), None) => {
                 // A running search moves the reference off the target; that must not count as
                 // leaving the funnel. Before it runs, the approach is as guarded as without one.
@@ -250,16 +298,17 @@ impl TargetGrid {
                             .map_or(0.0, |s| s.radius_m),
                     ..*transit
                 };
-                waypoint(&widened, &tcp, &target.in_object)
+                guarded(&widened, &tcp, &target.in_object)
             }
             (Some(transit), Some(approach)) => {
-                touch_waypoint(transit, &tcp, approach, &target.in_object)
+                guarded_touch(transit, &tcp, approach, &target.in_object)
             }
         };
         let mut goal = Goal {
             pose: target.object * waypoint,
             searching: false,
             at_face: false,
+            leg,
         };
         if let (Some(search), Some(measured)) = (&target.search, &tool.measured_world_tcp) {
             let measured = target.object.inverse_transform_point(measured);
@@ -293,6 +342,7 @@ mod tests {
         capture_radius_m: 0.004,
         funnel_slope: 0.1,
         lift_band_m: 0.01,
+        hold_s: 0.0,
     };
 
     fn at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
@@ -338,6 +388,61 @@ mod tests {
         // 1 cm off at the same height: outside, so it lifts.
         let lifted = waypoint(&TRANSIT, &Point3::new(0.0, 0.01, 0.05), &insert);
         assert_eq!(position(&lifted), [0.0, 0.01, 0.09]);
+    }
+
+    #[test]
+    fn each_leg_of_a_move_is_named_in_order() {
+        let probe = at(-0.0775, 0.0, 0.03);
+        let leg = |x: f64, z: f64| guarded(&TRANSIT, &Point3::new(x, 0.0, z), &probe).1;
+        assert_eq!(leg(0.0775, 0.03), Leg::Lift);
+        assert_eq!(leg(0.0775, 0.085), Leg::Cross);
+        assert_eq!(leg(-0.0775, 0.09), Leg::Descend);
+        // Down to the lift band above the target (1 cm), and no lower than the target.
+        assert_eq!(leg(-0.0775, 0.041), Leg::Descend);
+        assert_eq!(leg(-0.0775, 0.04), Leg::Arrived);
+        assert_eq!(leg(-0.0775, 0.02), Leg::Arrived);
+        let (approach, target) = touch();
+        let beside = guarded_touch(&TRANSIT, &approach, &approach, &target).1;
+        assert_eq!(beside, Leg::Arrived);
+        let far = guarded_touch(
+            &TRANSIT,
+            &Point3::new(-0.0775, 0.0, 0.085),
+            &approach,
+            &target,
+        );
+        assert_eq!(far.1, Leg::Cross);
+    }
+
+    #[test]
+    fn without_a_transit_every_goal_has_arrived() {
+        let above = model::task::TargetSpec {
+            name: "above".to_string(),
+            pose: model::task::PoseSpec {
+                xyz_m: [0.0, 0.0, 0.12],
+                rpy_rad: [0.0; 3],
+            },
+            approach_xyz_m: None,
+            search: None,
+        };
+        let spec = ControllersSpec {
+            time_constant_s: 0.2,
+            targets: vec![above],
+            transit: None,
+        };
+        let grid = TargetGrid::new(&spec).unwrap();
+        assert_eq!(grid.crossing_hold_s(), 0.0);
+        let target = GridTarget {
+            object: at(0.6, 0.0, 0.0),
+            in_object: at(0.0, 0.0, 0.12),
+            approach: None,
+            search: None,
+        };
+        let tool = ToolAt {
+            reference_world_tcp: at(0.3, 0.2, 0.4),
+            measured_world_tcp: None,
+            searching_s: None,
+        };
+        assert_eq!(grid.goal(&target, &tool).leg, Leg::Arrived);
     }
 
     #[test]
