@@ -60,6 +60,9 @@ pub enum CompareError {
         /// The episode's seed.
         seed: u64,
     },
+    /// The trace has a header and no episode.
+    #[error("the trace holds no episode")]
+    NoEpisodes,
     /// The trace holds several methods and none was chosen.
     #[error("the trace holds the methods {0:?}: choose one")]
     SeveralMethods(Vec<String>),
@@ -107,6 +110,7 @@ impl Evaluation {
         let by_method = read_trace(text)?;
         let found: Vec<String> = by_method.keys().cloned().collect();
         let chosen = match method {
+            _ if found.is_empty() => return Err(CompareError::NoEpisodes),
             Some(wanted) => wanted.to_string(),
             None if found.len() == 1 => found[0].clone(),
             None => return Err(CompareError::SeveralMethods(found)),
@@ -588,6 +592,11 @@ mod tests {
     #[test]
     fn bad_traces_are_refused_with_the_line_and_column() {
         assert_eq!(Evaluation::from_trace("", None), Err(CompareError::Empty));
+        let header_only = format!("{HEADER}\n");
+        for method in [None, Some("proposed")] {
+            let err = Evaluation::from_trace(&header_only, method);
+            assert_eq!(err, Err(CompareError::NoEpisodes));
+        }
         let no_outcome = "method,seed,time_s\nproposed,1,0.5\n";
         assert_eq!(
             Evaluation::from_trace(no_outcome, None),
