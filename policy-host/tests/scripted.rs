@@ -8,11 +8,19 @@ use policy_host::eval::{EvalPlan, FilterOverrides, Method, TableContext, evaluat
 
 const TARGETS_PER_MODE: usize = 10;
 
+/// The guarded task without its crossing hold: with it (decision 0021) a decision taken while
+/// a move is still coming down records the held controller, not the script's step, and these
+/// tests are about the script.
 fn guarded_peg() -> (PathBuf, Task) {
     let path =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks/peg-in-hole-guarded.toml");
     let mut task = Task::load(&path).expect("shipped task");
     task.episode.max_actions = 12;
+    task.controllers
+        .transit
+        .as_mut()
+        .expect("the guarded task has a transit")
+        .hold_s = 0.0;
     (path, task)
 }
 
