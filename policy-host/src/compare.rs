@@ -322,8 +322,7 @@ impl Paired {
                 (false, false) => paired.neither += 1,
             }
         }
-        let common = paired.both.len() + paired.gained.len() + paired.lost.len() + paired.neither;
-        if common == 0 {
+        if paired.common() == 0 {
             return Err(CompareError::NoCommonSeeds);
         }
         let only_candidate = candidate

@@ -295,13 +295,18 @@ mod tests {
         }
     }
 
-    #[test]
-    fn one_row_per_observation_with_the_push_and_the_chosen_target() {
-        let task = Task::load(
+    /// The shipped straight PEG-IN-HOLE task, whose target names the rows spell.
+    fn peg_task() -> Task {
+        Task::load(
             &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
                 .join("../assets/tasks/peg-in-hole.toml"),
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn one_row_per_observation_with_the_push_and_the_chosen_target() {
+        let task = peg_task();
         let episode = one_decision(
             3,
             Outcome::ObjectLost,
@@ -342,11 +347,7 @@ mod tests {
 
     #[test]
     fn the_comparison_reads_back_each_episodes_outcome_and_last_time() {
-        let task = Task::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../assets/tasks/peg-in-hole.toml"),
-        )
-        .unwrap();
+        let task = peg_task();
         let mut last = trace(0.6, Vec::new());
         last.time_s = 31.5;
         let episodes = [
