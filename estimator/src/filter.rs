@@ -312,6 +312,10 @@ impl ParticleFilter {
     }
 
     /// After lost records: every arm back on the measurement, with the commanded velocity.
+    /// A copy's contact time (`own_arm_steps`) is kept: if its arm is still in contact after
+    /// the step, it has been all along, and its wait for roughening goes on; if it is free,
+    /// the step sets it to 0. Restarted here, a record lost more often than the wait would
+    /// keep every copy in contact from ever being roughened (decision 0019, "Lost records").
     fn reanchor_arms(&mut self, q_measured: &JointVector, command: &shm_types::JointCommand) {
         let qd = self
             .robot
@@ -320,7 +324,6 @@ impl ParticleFilter {
             p.state.q_rad = *q_measured;
             p.state.qd_rad_s = qd;
             p.shared_arm = true;
-            p.own_arm_steps = 0;
         }
         self.motion.reset_shared_arm(q_measured, &qd);
         self.counters.reinitialisations += 1;

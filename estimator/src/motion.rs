@@ -246,6 +246,7 @@ impl StepRules {
             if free {
                 particle.state.q_rad = input.next.0;
                 particle.state.qd_rad_s = input.next.1;
+                particle.own_arm_steps = 0;
                 if self.rest.holds(particle) {
                     worlds
                         .full

@@ -17,7 +17,8 @@ pub struct Particle {
     /// is free and its object at rest.
     pub awaits_roughening: bool,
     /// Consecutive steps its arm has been its own (deflected by a contact and not yet back on
-    /// the shared arm); 0 while it is shared.
+    /// the shared arm), a re-anchoring after lost records not counting as a break; 0 once a
+    /// step finds it free.
     pub own_arm_steps: u32,
 }
 

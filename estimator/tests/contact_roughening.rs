@@ -94,14 +94,24 @@ struct Run {
 }
 
 fn run_touches(config: EstimatorConfig) -> Run {
+    run_touches_losing(config, None)
+}
+
+/// The touch script, the filter never shown every `lose_one_in`-th record (as a real-time
+/// estimator drops records it cannot catch up on).
+fn run_touches_losing(config: EstimatorConfig, lose_one_in: Option<usize>) -> Run {
     let mut run = TouchRun::new(21);
     let robot = run.task.robot_model().unwrap();
     let touch = TouchTest::new(&run.task, &robot);
     let mut filter = ParticleFilter::new(&run.task, config).unwrap();
     let setpoints = run.setpoints.clone();
     let mut deepest_overlap_m = 0.0_f64;
-    for setpoint in &setpoints {
+    for (k, setpoint) in setpoints.iter().enumerate() {
         let record = run.record(setpoint);
+        if lose_one_in.is_some_and(|n| k > 0 && k % n == 0) {
+            run.advance(setpoint);
+            continue;
+        }
         filter.step(&record).unwrap();
         for p in filter.particles().iter().filter(|p| !p.shared_arm) {
             let poses = robot.forward(&p.state.q_rad);
@@ -115,3 +125,36 @@ fn run_touches(config: EstimatorConfig) -> Run {
         deepest_overlap_m,
     }
 }
+
+/// Records lost while the arm presses (a real-time estimator that falls behind drops all but
+/// the newest few) re-anchor every arm at the measurement, but a copy whose arm is still in
+/// contact after that has been in contact all along: its wait goes on. Before, each re-anchor
+/// began the wait again, so that with a record lost more often than the wait no copy in
+/// contact was ever roughened (`proprio demo`, 2026-12-22: 0 copies in 10 episodes).
+#[test]
+fn lost_records_do_not_restart_the_wait_of_a_copy_in_contact() {
+    let config = EstimatorConfig {
+        roughening_contact_wait_s: 0.5,
+        ..EstimatorConfig::default()
+    };
+    let whole = run_touches_losing(config.clone(), None);
+    let losing = run_touches_losing(config, Some(LOSE_ONE_IN));
+    let (w, l) = (whole.counters, losing.counters);
+    println!("every record: {w:?}\none in {LOSE_ONE_IN} lost: {l:?}");
+    assert!(w.roughened_in_contact > 0, "{w:?}");
+    assert!(
+        l.reinitialisations > 10,
+        "too few records lost to test anything: {l:?}"
+    );
+    // 14 against 29 when this was written (0 before the fix): the lost records change where
+    // the set resamples, so only the order of magnitude is the same.
+    assert!(
+        l.roughened_in_contact > 0 && l.roughened_in_contact * 3 >= w.roughened_in_contact,
+        "losing records roughened {} copies in contact, every record {}",
+        l.roughened_in_contact,
+        w.roughened_in_contact
+    );
+}
+
+/// A record lost every 0.3 s, more often than the 0.5 s wait.
+const LOSE_ONE_IN: usize = 60;
