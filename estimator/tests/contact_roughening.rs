@@ -130,7 +130,7 @@ fn run_touches_losing(config: EstimatorConfig, lose_one_in: Option<usize>) -> Ru
 /// the newest few) re-anchor every arm at the measurement, but a copy whose arm is still in
 /// contact after that has been in contact all along: its wait goes on. Before, each re-anchor
 /// began the wait again, so that with a record lost more often than the wait no copy in
-/// contact was ever roughened (`proprio demo`, 2026-12-22: 0 copies in 10 episodes).
+/// contact was ever roughened (decision 0019, "Lost records").
 #[test]
 fn lost_records_do_not_restart_the_wait_of_a_copy_in_contact() {
     let config = EstimatorConfig {
