@@ -14,7 +14,7 @@ use crate::episode::script::{ResolvedScript, Script};
 use crate::episode::{
     Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings,
 };
-use crate::rollout::{ChooserSpec, run_episodes};
+use crate::rollout::{ChooserSpec, run_episodes_with};
 use crate::train::metadata;
 
 /// The first evaluation seed.
@@ -183,6 +183,17 @@ pub fn evaluate(
     method: &Method,
     plan: &EvalPlan,
 ) -> Result<(MethodResult, Vec<Episode>), EpisodeError> {
+    evaluate_with(task, method, plan, &mut |_| Ok(()))
+}
+
+/// [`evaluate`], handing each episode to `on_episode` as it ends (see
+/// [`crate::rollout::run_episodes_with`]).
+pub fn evaluate_with(
+    task: &Task,
+    method: &Method,
+    plan: &EvalPlan,
+    on_episode: &mut dyn FnMut(&Episode) -> Result<(), String>,
+) -> Result<(MethodResult, Vec<Episode>), EpisodeError> {
     let settings = RunnerSettings {
         observability: method.observability(),
         estimator: plan.estimator_config(),
@@ -220,7 +231,15 @@ pub fn evaluate(
             (ChooserSpec::Scripted { script: &resolved }, None)
         }
     };
-    let episodes = run_episodes(task, &settings, &seeds, spec, plan.threads, method.label())?;
+    let episodes = run_episodes_with(
+        task,
+        &settings,
+        &seeds,
+        spec,
+        plan.threads,
+        method.label(),
+        on_episode,
+    )?;
     let mut result = summarise(
         method.label(),
         policy,

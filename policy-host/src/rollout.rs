@@ -2,7 +2,8 @@
 //! i mod threads, and everything an episode draws comes from its own seed, so the results are
 //! the same whatever the number of threads or their timing.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use model::task::Task;
@@ -70,9 +71,28 @@ pub fn run_episodes(
     threads: usize,
     label: &str,
 ) -> Result<Vec<Episode>, EpisodeError> {
+    run_episodes_with(task, settings, seeds, chooser, threads, label, &mut |_| {
+        Ok(())
+    })
+}
+
+/// [`run_episodes`], handing each episode to `on_episode` as soon as it ends (in the order the
+/// workers finish them, not the seeds'), so that a long run can write what it has done before
+/// it is over. An error from `on_episode` stops the workers after their current episodes.
+pub fn run_episodes_with(
+    task: &Task,
+    settings: &RunnerSettings,
+    seeds: &[u64],
+    chooser: ChooserSpec,
+    threads: usize,
+    label: &str,
+    on_episode: &mut dyn FnMut(&Episode) -> Result<(), String>,
+) -> Result<Vec<Episode>, EpisodeError> {
     let threads = threads.clamp(1, seeds.len().max(1));
-    let done = AtomicUsize::new(0);
-    let successes = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let (sender, receiver) = mpsc::channel::<(usize, Episode)>();
+    let mut all: Vec<(usize, Episode)> = Vec::with_capacity(seeds.len());
+    let mut sink_error = None;
     let started = Instant::now();
     let results = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..threads)
@@ -83,25 +103,34 @@ pub fn run_episodes(
                     .enumerate()
                     .filter(|(i, _)| i % threads == worker)
                     .collect();
-                let (done, successes) = (&done, &successes);
-                scope.spawn(move || work(task, settings, &mine, chooser, done, successes))
+                let (sender, stop) = (sender.clone(), &stop);
+                scope.spawn(move || work(task, settings, &mine, chooser, &sender, stop))
             })
             .collect();
+        drop(sender);
         let mut progress = Progress::new(label, seeds.len());
-        while workers.iter().any(|w| !w.is_finished()) {
-            let n = done.load(Ordering::Relaxed);
-            progress.show(
-                n,
-                &format!("{} successes", successes.load(Ordering::Relaxed)),
-            );
-            std::thread::sleep(Duration::from_millis(200));
+        let mut successes = 0;
+        loop {
+            match receiver.recv_timeout(Duration::from_millis(200)) {
+                Ok((index, episode)) => {
+                    successes += usize::from(episode.outcome == Outcome::Success);
+                    if sink_error.is_none()
+                        && let Err(e) = on_episode(&episode)
+                    {
+                        sink_error = Some(e);
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                    all.push((index, episode));
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            }
+            progress.show(all.len(), &format!("{successes} successes"));
         }
-        let n = done.load(Ordering::Relaxed);
         progress.finish(
-            n,
+            all.len(),
             &format!(
-                "{} successes in {:.0} s",
-                successes.load(Ordering::Relaxed),
+                "{successes} successes in {:.0} s",
                 started.elapsed().as_secs_f64()
             ),
         );
@@ -110,9 +139,11 @@ pub fn run_episodes(
             .map(|w| w.join().expect("a rollout worker panicked"))
             .collect::<Vec<_>>()
     });
-    let mut all: Vec<(usize, Episode)> = Vec::with_capacity(seeds.len());
     for result in results {
-        all.extend(result?);
+        result?;
+    }
+    if let Some(e) = sink_error {
+        return Err(EpisodeError::Output(e));
     }
     all.sort_by_key(|(i, _)| *i);
     Ok(all.into_iter().map(|(_, e)| e).collect())
@@ -123,9 +154,9 @@ fn work(
     settings: &RunnerSettings,
     mine: &[(usize, u64)],
     spec: ChooserSpec,
-    done: &AtomicUsize,
-    successes: &AtomicUsize,
-) -> Result<Vec<(usize, Episode)>, EpisodeError> {
+    finished: &mpsc::Sender<(usize, Episode)>,
+    stop: &AtomicBool,
+) -> Result<(), EpisodeError> {
     let mut runner = EpisodeRunner::new(task, settings.clone())?;
     let mut policy = match spec {
         ChooserSpec::Policy {
@@ -142,8 +173,10 @@ fn work(
         )),
         _ => None,
     };
-    let mut out = Vec::with_capacity(mine.len());
     for (index, seed) in mine {
+        if stop.load(Ordering::Relaxed) {
+            break;
+        }
         let stream = |base: u64| ChaCha8Rng::seed_from_u64(estimator::motion::mix(base, *seed));
         let episode = match (spec, policy.as_mut()) {
             (ChooserSpec::Policy { seed: base, .. }, Some(chooser)) => {
@@ -178,11 +211,9 @@ fn work(
                 return Err(EpisodeError::Internal("the policy was not loaded".into()));
             }
         };
-        if episode.outcome == Outcome::Success {
-            successes.fetch_add(1, Ordering::Relaxed);
+        if finished.send((*index, episode)).is_err() {
+            break;
         }
-        done.fetch_add(1, Ordering::Relaxed);
-        out.push((*index, episode));
     }
-    Ok(out)
+    Ok(())
 }

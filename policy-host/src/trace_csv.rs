@@ -30,7 +30,8 @@ use model::task::Task;
 
 use crate::episode::{DecisionTrace, Episode, Outcome};
 
-/// A trace file, written a method at a time so that a long evaluation keeps what it has done.
+/// A trace file, written an episode at a time (`proprio-eval` appends each as it ends) so that an
+/// evaluation stopped early keeps the episodes it has done.
 pub struct TraceFile {
     path: PathBuf,
     columns: Columns,
@@ -61,7 +62,7 @@ impl TraceFile {
     }
 }
 
-/// A particle trace file, written a method at a time like [`TraceFile`].
+/// A particle trace file, written an episode at a time like [`TraceFile`].
 pub struct ParticleTraceFile {
     path: PathBuf,
 }

@@ -3,7 +3,8 @@
 use std::process::ExitCode;
 
 use policy_host::cli::eval::EvalCli;
-use policy_host::eval::{TableContext, evaluate, markdown};
+use policy_host::episode::Episode;
+use policy_host::eval::{TableContext, evaluate_with, markdown};
 use policy_host::trace_csv::{Columns, ParticleTraceFile, TraceFile};
 
 fn main() -> ExitCode {
@@ -43,14 +44,19 @@ fn run(cli: EvalCli) -> Result<(), String> {
     let mut results = Vec::new();
     let mut table = String::new();
     for method in &cli.methods {
-        let (result, episodes) = evaluate(&task, method, &cli.plan).map_err(|e| e.to_string())?;
+        let mut write_traces = |episode: &Episode| {
+            let one = std::slice::from_ref(episode);
+            if let Some(trace) = &trace {
+                trace.append(&task, method.label(), one)?;
+            }
+            if let Some(particle_trace) = &particle_trace {
+                particle_trace.append(method.label(), one)?;
+            }
+            Ok(())
+        };
+        let (result, _) = evaluate_with(&task, method, &cli.plan, &mut write_traces)
+            .map_err(|e| e.to_string())?;
         results.push(result);
-        if let Some(trace) = &trace {
-            trace.append(&task, method.label(), &episodes)?;
-        }
-        if let Some(particle_trace) = &particle_trace {
-            particle_trace.append(method.label(), &episodes)?;
-        }
         table = markdown(&context, &results);
         if let Some(path) = &cli.out {
             std::fs::write(path, &table).map_err(|e| format!("{}: {e}", path.display()))?;

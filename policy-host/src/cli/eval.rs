@@ -54,7 +54,8 @@ options:
                              rewritten after each method, so an interrupted run keeps the
                              methods it finished
   --trace FILE               write every decision of every episode as CSV (true object pose,
-                             the modes, the controller chosen): see policy_host::trace_csv
+                             the modes, the controller chosen), each episode as it ends, so
+                             an interrupted run keeps its episodes: see policy_host::trace_csv
   --particle-trace FILE      write every particle of the filter at every decision as CSV
                              (object pose, weight, its arm's tool height): large, meant for
                              one episode at a time; see policy_host::trace_csv";

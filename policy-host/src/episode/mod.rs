@@ -123,6 +123,9 @@ pub enum EpisodeError {
     /// A script does not fit the task.
     #[error("{0}")]
     Script(#[from] script::ScriptError),
+    /// What the episodes were handed to (a trace file) failed; the run stopped.
+    #[error("writing the episodes: {0}")]
+    Output(String),
     /// A component refused what the runner gave it: a bug, not a result.
     #[error("internal: {0}")]
     Internal(String),
