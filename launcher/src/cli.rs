@@ -44,6 +44,11 @@ options:
                        (for the guarded task's controllers, which take several) [1]
   --switch-margin Q    keep the controller chosen before unless another's Q-value is higher
                        by Q (decisions saved) [0: the argmax]
+  --handover-script STEPS
+                       after --handover-after decisions of each episode, a script chooses
+                       instead of the policy (proprio-policy-host --help; not the paper's
+                       method, docs/decisions/0022-scripted-handover.md) [none]
+  --handover-after N   the policy's decisions in each episode before the handover [60]
   --episodes N         episodes [3]
   --seed N             seed of the first episode; the others follow [10000000]
   --particles N        the estimator's particles [150: what keeps up beside rt-loop and the
@@ -160,6 +165,8 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
             "--epsilon",
             "--exploration-hold",
             "--switch-margin",
+            "--handover-script",
+            "--handover-after",
             "--episodes",
             "--seed",
             "--particles",
@@ -176,6 +183,7 @@ fn parse_demo(args: &[String]) -> Result<DemoPlan, String> {
         policy_epsilon: flags.get("--epsilon", policy_host::episode::chooser::SHIPPED_EPSILON)?,
         policy_exploration_hold: flags.get("--exploration-hold", 1)?,
         policy_switch_margin: flags.switch_margin()?,
+        policy_handover: flags.handover()?,
         episodes: flags.get("--episodes", 3)?,
         first_seed: flags.get("--seed", policy_host::eval::EVAL_SEED_BASE)?,
         particles: flags.get("--particles", 150)?,

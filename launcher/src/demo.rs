@@ -52,6 +52,9 @@ pub struct DemoPlan {
     pub policy_exploration_hold: u32,
     /// Hysteresis of the policy's greedy choice, in Q-value units (0: the plain argmax).
     pub policy_switch_margin: f32,
+    /// The script the policy hands over to, and after how many decisions of an episode (see
+    /// `proprio-policy-host --help`; not the paper's method).
+    pub policy_handover: Option<(policy_host::episode::script::Script, u32)>,
     /// Episodes to run.
     pub episodes: usize,
     /// Seed of the first episode; the others follow.
@@ -146,6 +149,15 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
     let epsilon = plan.policy_epsilon.to_string();
     let hold = plan.policy_exploration_hold.to_string();
     let margin = plan.policy_switch_margin.to_string();
+    let handover: Vec<String> = match &plan.policy_handover {
+        None => Vec::new(),
+        Some((script, after)) => vec![
+            "--handover-script".into(),
+            script.to_string(),
+            "--handover-after".into(),
+            after.to_string(),
+        ],
+    };
     let common = ["--task", task.as_str(), "--prefix", prefix];
     let (bind, histogram) = match plan.hardware {
         Hardware::Sim => (String::new(), String::new()),
@@ -194,7 +206,10 @@ pub(crate) fn start_all(plan: &DemoPlan, logs: &Path) -> Result<Vec<Process>, Ch
                 &margin,
                 "--output-dir",
                 &out,
-            ],
+            ]
+            .into_iter()
+            .chain(handover.iter().map(String::as_str))
+            .collect(),
         ),
     ];
     let mut started = Vec::new();
@@ -294,8 +309,15 @@ fn supervise(
     if let Hardware::FakeFri { port } = plan.hardware {
         processes.push(start_fake_kuka(plan, port, logs).map_err(|e| e.to_string())?);
     }
+    let handover = match &plan.policy_handover {
+        None => String::new(),
+        Some((script, after)) => format!(
+            ", the policy handing over to the script `{script}` after {after} decisions (not the \
+             paper's method)"
+        ),
+    };
     eprintln!(
-        "proprio: all processes are up; {} episodes of `{}`",
+        "proprio: all processes are up; {} episodes of `{}`{handover}",
         plan.episodes, task.name
     );
     let mut reports = Vec::with_capacity(plan.episodes);

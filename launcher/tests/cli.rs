@@ -52,3 +52,16 @@ fn the_main_job_chooses_by_the_plain_argmax_unless_given_a_switch_margin() {
         assert!(e.starts_with("--switch-margin"), "{bad}: {e}");
     }
 }
+
+#[test]
+fn the_main_job_runs_the_papers_method_unless_given_a_handover() {
+    assert_eq!(demo(&[]).unwrap().policy_handover, None);
+    let plan = demo(&["--handover-script", "probe +x edge:5,insert:16"]).unwrap();
+    let (script, after) = plan.policy_handover.expect("a handover");
+    assert_eq!(
+        (script.to_string().as_str(), after),
+        ("probe +x edge:5,insert:16", 60)
+    );
+    let e = demo(&["--handover-after", "10"]).unwrap_err();
+    assert!(e.contains("needs --handover-script"), "{e}");
+}

@@ -47,6 +47,16 @@ pub enum Method {
         /// The sequence.
         script: Script,
     },
+    /// The proposed policy for the first decisions, then a hand-written sequence to the end
+    /// (`crate::episode::script::Handover`): not one of the paper's methods.
+    ProposedThenScript {
+        /// The policy's ONNX file.
+        policy: PathBuf,
+        /// The sequence it hands over to.
+        script: Script,
+        /// Decisions the policy makes before the handover.
+        after_decisions: u32,
+    },
 }
 
 impl Method {
@@ -57,12 +67,16 @@ impl Method {
             Self::DqnMle { .. } => "DQN+MLE",
             Self::Random => "random controllers",
             Self::Scripted { .. } => "scripted sequence",
+            Self::ProposedThenScript { .. } => "proposed then script",
         }
     }
 
     fn observability(&self) -> Observability {
         match self {
-            Self::Proposed { .. } | Self::Random | Self::Scripted { .. } => Observability::Partial,
+            Self::Proposed { .. }
+            | Self::Random
+            | Self::Scripted { .. }
+            | Self::ProposedThenScript { .. } => Observability::Partial,
             Self::DqnMle { .. } => Observability::Mle,
         }
     }
@@ -75,8 +89,10 @@ pub struct MethodResult {
     pub label: &'static str,
     /// The policy file, if any.
     pub policy: Option<PathBuf>,
-    /// The script, for the scripted sequence.
+    /// The script, for the scripted sequence and the handover.
     pub script: Option<String>,
+    /// The decisions the policy made before handing over to the script, for the handover.
+    pub handover_after: Option<u32>,
     /// Episodes run.
     pub episodes: usize,
     /// Episodes that reached the goal.
@@ -216,9 +232,29 @@ pub fn evaluate_with(
                 hold_max: plan.exploration_hold,
                 switch_margin: plan.switch_margin,
                 seed: plan.seed,
+                handover: None,
             },
             Some(policy.clone()),
         ),
+        Method::ProposedThenScript {
+            policy,
+            script,
+            after_decisions,
+        } => {
+            resolved = ResolvedScript::new(script, task)?;
+            (
+                ChooserSpec::Policy {
+                    path: policy,
+                    metadata: &expected,
+                    epsilon: plan.epsilon,
+                    hold_max: plan.exploration_hold,
+                    switch_margin: plan.switch_margin,
+                    seed: plan.seed,
+                    handover: Some((&resolved, *after_decisions)),
+                },
+                Some(policy.clone()),
+            )
+        }
         Method::Random => (
             ChooserSpec::Random {
                 seed: plan.seed,
@@ -247,8 +283,17 @@ pub fn evaluate_with(
         dt_s,
         started.elapsed().as_secs_f64(),
     );
-    if let Method::Scripted { script } = method {
-        result.script = Some(script.to_string());
+    match method {
+        Method::Scripted { script } => result.script = Some(script.to_string()),
+        Method::ProposedThenScript {
+            script,
+            after_decisions,
+            ..
+        } => {
+            result.script = Some(script.to_string());
+            result.handover_after = Some(*after_decisions);
+        }
+        _ => {}
     }
     Ok((result, episodes))
 }
@@ -272,6 +317,7 @@ fn summarise(
         label,
         policy,
         script: None,
+        handover_after: None,
         episodes: episodes.len(),
         successes: successes.len(),
         mean_cost_s,
@@ -338,6 +384,24 @@ fn inconsistency_phrase(rise_chi2: f64) -> String {
     }
 }
 
+/// The table's policy cell: the ONNX file, the script, or both with the decision of the handover.
+fn policy_cell(r: &MethodResult) -> String {
+    let file = r
+        .policy
+        .as_ref()
+        .and_then(|p| p.file_name())
+        .map(|p| format!("`{}`", p.to_string_lossy()));
+    let script = r.script.as_ref().map(|s| format!("script `{s}`"));
+    match (file, script, r.handover_after) {
+        (Some(file), Some(script), Some(after)) => {
+            format!("{file} for {after} decisions, then {script}")
+        }
+        (Some(file), _, _) => file,
+        (None, Some(script), _) => script,
+        (None, None, _) => "–".to_string(),
+    }
+}
+
 /// The results as Markdown, in the layout of the paper's Tables I and II.
 pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     let plan = context.plan;
@@ -367,13 +431,7 @@ pub fn markdown(context: &TableContext, results: &[MethodResult]) -> String {
     );
     for r in results {
         let cost = r.mean_cost_s.map_or("–".to_string(), |c| format!("{c:.1}"));
-        let policy = r
-            .policy
-            .as_ref()
-            .and_then(|p| p.file_name())
-            .map(|p| format!("`{}`", p.to_string_lossy()))
-            .or_else(|| r.script.as_ref().map(|s| format!("script `{s}`")))
-            .unwrap_or_else(|| "–".to_string());
+        let policy = policy_cell(r);
         out += &format!(
             "| {} | {:.1}% ({}/{}) | {cost} | {} | {} | {} | {:.0} | {policy} |\n",
             r.label,

@@ -10,6 +10,10 @@
 //! choose faster than 2 Hz whenever the estimator fell behind. Without a fresh belief nothing
 //! is published: rt-loop keeps the last choice, and holds when that grows stale.
 //!
+//! With a handover (`--handover-script`, not the paper's method), a script chooses instead of
+//! the network from a given decision of each episode on, counted from the belief that starts
+//! the episode afresh; its choices carry no Q-values.
+//!
 //! tract allocates on every run; this process is not the real-time loop, so that is acceptable.
 //! Its plan, the input tensor's buffer and the output vector are built once and reused.
 
@@ -23,7 +27,8 @@ use shm_types::{
     Belief, BeliefFlags, Channel, ControllerChoice, Health, ProcessKind, ProcessState,
 };
 
-use crate::episode::chooser::Exploration;
+use crate::episode::chooser::{Decision, Exploration};
+use crate::episode::script::{HandoverPlan, ScriptCursor};
 use crate::features::{BELIEF_LAYOUT, FeatureLayout};
 use crate::onnx::PolicyMetadata;
 use crate::policy::{Policy, PolicyError};
@@ -96,6 +101,9 @@ pub struct HostParams {
     pub switch_margin: f32,
     /// Seed of the exploration.
     pub seed: u64,
+    /// A script that chooses instead of the network from a decision of each episode on (not
+    /// the paper's method; `docs/decisions/0022-scripted-handover.md`).
+    pub handover: Option<HandoverPlan>,
 }
 
 /// What the process counted.
@@ -130,6 +138,10 @@ pub struct PolicyHost {
     heartbeat: ipc::systemd::Heartbeat,
     exploration: Exploration,
     rng: ChaCha8Rng,
+    /// Choices published since the belief that started the episode afresh.
+    episode_choices: u32,
+    /// Where the handover's script is, with a handover.
+    script_cursor: Option<ScriptCursor>,
 }
 
 /// How often the loop looks for a re-initialised belief between decisions.
@@ -154,7 +166,6 @@ impl PolicyHost {
             policy,
             layout,
             ports,
-            params,
             counters: HostCounters::default(),
             latest: None,
             used_seq: None,
@@ -163,6 +174,12 @@ impl PolicyHost {
             heartbeat: ipc::systemd::Heartbeat::new(),
             exploration,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            episode_choices: 0,
+            script_cursor: params
+                .handover
+                .as_ref()
+                .map(|h| ScriptCursor::start(&h.script)),
+            params,
         }
     }
 
@@ -200,8 +217,14 @@ impl PolicyHost {
         let restarted = self.receive();
         if restarted {
             // A new episode (or a restarted estimator): a random controller held for the old
-            // belief is not carried over.
+            // belief is not carried over, and a handover counts from here.
             self.exploration.drop_hold();
+            self.episode_choices = 0;
+            self.script_cursor = self
+                .params
+                .handover
+                .as_ref()
+                .map(|h| ScriptCursor::start(&h.script));
         }
         let now = monotonic_ns();
         // An early decision at most every fifth of a period: a filter that re-initialises often
@@ -261,19 +284,30 @@ impl PolicyHost {
             self.counters.inference_failures += 1;
             return false;
         }
-        let index = self.exploration.choose(&self.q, &mut self.rng);
+        let (index, q_values) = match self.handover_choice() {
+            None => (
+                self.exploration.choose(&self.q, &mut self.rng),
+                Some(&self.q[..]),
+            ),
+            Some(Ok(index)) => (index, None),
+            Some(Err(_)) => {
+                self.counters.rejected += 1;
+                return false;
+            }
+        };
         let choice = ControllerChoice::new(
             self.counters.choices + 1,
             monotonic_ns(),
             belief.header.seq,
             index as u32,
             self.q.len() as u32,
-            Some(&self.q),
+            q_values,
         );
         ipc::histogram::record(&mut self.latency, monotonic_ns().saturating_sub(start));
         match choice.map(|c| self.ports.choice.send_copy(c)) {
             Ok(Ok(_)) => {
                 self.counters.choices += 1;
+                self.episode_choices = self.episode_choices.saturating_add(1);
                 true
             }
             _ => {
@@ -281,6 +315,21 @@ impl PolicyHost {
                 false
             }
         }
+    }
+
+    /// The script's controller for this decision once the episode's handover is due (no
+    /// Q-values go with it), if the host has a handover.
+    fn handover_choice(&mut self) -> Option<Result<usize, PolicyError>> {
+        let plan = self.params.handover.as_ref()?;
+        let cursor = self.script_cursor.as_mut()?;
+        if self.episode_choices < plan.after_decisions {
+            return None;
+        }
+        let decision = Decision {
+            features: &self.features,
+            n_controllers: self.q.len(),
+        };
+        Some(cursor.next(&plan.script, &decision))
     }
 
     /// The host's health: `cycles` counts choices, `faults` rejected beliefs and inference

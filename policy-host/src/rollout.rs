@@ -11,7 +11,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::episode::chooser::{Exploration, GreedyChooser, PolicyChooser, RandomChooser};
-use crate::episode::script::{ResolvedScript, ScriptedChooser};
+use crate::episode::script::{Handover, ResolvedScript, ScriptedChooser};
 use crate::episode::{Chooser, Episode, EpisodeError, EpisodeRunner, Outcome, RunnerSettings};
 use crate::network::QNetwork;
 use crate::policy::Policy;
@@ -54,6 +54,8 @@ pub enum ChooserSpec<'a> {
         switch_margin: f32,
         /// Seed of the exploration; `seed` mixes into each episode's stream.
         seed: u64,
+        /// A script that takes over after this many decisions (`Handover`), if any.
+        handover: Option<(&'a ResolvedScript, u32)>,
     },
     /// A hand-written sequence, from its first step in every episode.
     Scripted {
@@ -166,6 +168,7 @@ fn work(
             hold_max,
             switch_margin,
             seed,
+            ..
         } => Some(PolicyChooser::with_exploration(
             Policy::load(path, metadata)?,
             Exploration::new(epsilon, hold_max).with_switch_margin(switch_margin),
@@ -179,9 +182,21 @@ fn work(
         }
         let stream = |base: u64| ChaCha8Rng::seed_from_u64(estimator::motion::mix(base, *seed));
         let episode = match (spec, policy.as_mut()) {
-            (ChooserSpec::Policy { seed: base, .. }, Some(chooser)) => {
+            (
+                ChooserSpec::Policy {
+                    seed: base,
+                    handover,
+                    ..
+                },
+                Some(chooser),
+            ) => {
                 chooser.reseed(stream(base));
-                runner.run(*seed, chooser as &mut dyn Chooser)?
+                match handover {
+                    None => runner.run(*seed, chooser as &mut dyn Chooser)?,
+                    Some((script, after)) => {
+                        runner.run(*seed, &mut Handover::new(chooser, script, after))?
+                    }
+                }
             }
             (
                 ChooserSpec::Random {

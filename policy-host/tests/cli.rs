@@ -123,6 +123,60 @@ fn a_script_alone_is_something_to_evaluate_and_a_bad_one_is_named() {
 }
 
 #[test]
+fn a_handover_needs_the_policy_it_hands_over_from_and_at_least_one_decision_of_it() {
+    use policy_host::episode::script::DEFAULT_HANDOVER_AFTER_DECISIONS;
+    use policy_host::eval::Method;
+    let script = ["--handover-script", "probe +x edge:5,insert:16"];
+    let alone = eval(
+        &[
+            &script[..],
+            &["--no-random", "true", "--no-proposed", "true"],
+        ]
+        .concat(),
+    )
+    .unwrap();
+    assert_eq!(alone.methods.len(), 1);
+    match &alone.methods[0] {
+        Method::ProposedThenScript {
+            after_decisions, ..
+        } => assert_eq!(*after_decisions, DEFAULT_HANDOVER_AFTER_DECISIONS),
+        other => panic!("{other:?}"),
+    }
+    let beside = eval(&[&script[..], &["--handover-after", "40"]].concat()).unwrap();
+    let labels: Vec<&str> = beside.methods.iter().map(|m| m.label()).collect();
+    assert_eq!(
+        labels,
+        ["proposed", "random controllers", "proposed then script"]
+    );
+    let no_policy = EvalCli::parse(&args_then(&["--task", "t"], &script))
+        .err()
+        .unwrap();
+    assert!(no_policy.contains("needs --policy"), "{no_policy}");
+    let e = eval(&["--handover-after", "40"]).err().unwrap();
+    assert!(e.contains("needs --handover-script"), "{e}");
+    let e = eval(&[&script[..], &["--handover-after", "0"]].concat())
+        .err()
+        .unwrap();
+    assert!(e.contains("at least 1"), "{e}");
+    let e = eval(&["--handover-script", "insert:0"]).err().unwrap();
+    assert!(e.starts_with("--handover-script: "), "{e}");
+    // The host takes the same two flags, and refuses what the evaluation refuses.
+    let (text, after) = host(&[&script[..], &["--handover-after", "40"]].concat())
+        .unwrap()
+        .handover
+        .expect("a handover");
+    assert_eq!((text.to_string().as_str(), after), (script[1], 40));
+    assert_eq!(host(&[]).unwrap().handover, None);
+    for bad in [
+        &["--handover-after", "40"][..],
+        &[&script[..], &["--handover-after", "0"]].concat(),
+        &["--handover-script", "insert:0"],
+    ] {
+        assert_eq!(host(bad).err(), eval(bad).err(), "{bad:?}");
+    }
+}
+
+#[test]
 fn a_training_script_needs_its_episode_count_and_the_count_its_script() {
     let base = ["--task", "t", "--out", "o"];
     let plan = TrainCli::parse(&args(&base)).unwrap().plan;

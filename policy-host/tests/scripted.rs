@@ -88,6 +88,68 @@ fn each_decision_follows_the_script_at_the_heaviest_mode() {
     );
 }
 
+fn shipped_policy() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/peg-in-hole-guarded.onnx")
+}
+
+#[test]
+fn a_handover_plays_the_policys_episode_then_the_script_at_the_heaviest_mode() {
+    let (path, task) = guarded_peg();
+    let mut plan = plan();
+    plan.epsilon = 0.5;
+    let alone = Method::Proposed {
+        policy: shipped_policy(),
+    };
+    let (_, alone) = evaluate(&task, &alone, &plan).unwrap();
+    let after = 5;
+    let handover = Method::ProposedThenScript {
+        policy: shipped_policy(),
+        script: "insert:2,probe -x edge:1".parse().unwrap(),
+        after_decisions: after as u32,
+    };
+    let (result, episodes) = evaluate(&task, &handover, &plan).unwrap();
+    let (alone, episode) = (&alone[0], &episodes[0]);
+    assert!(episode.actions.len() >= 10, "{:?}", episode.outcome);
+    assert_eq!(
+        episode.actions[..after],
+        alone.actions[..after],
+        "the policy's own choices, exploration included, up to the handover"
+    );
+    assert!(
+        episode.trace[..after]
+            .iter()
+            .all(|t| !t.q_values.is_empty()),
+        "the policy's Q-values are traced before the handover"
+    );
+    // "insert" is the 2nd target of the task, "probe -x edge" the 6th.
+    let steps = [1, 1, 5];
+    for (k, &action) in episode.actions.iter().enumerate().skip(after) {
+        let action = action as usize;
+        assert_eq!(
+            action % TARGETS_PER_MODE,
+            steps[(k - after) % 3],
+            "decision {k}"
+        );
+        let mode = heaviest(&episode.observations[k], 2);
+        assert_eq!(action / TARGETS_PER_MODE, mode, "decision {k}");
+        assert!(episode.trace[k].q_values.is_empty(), "decision {k}");
+    }
+    assert_eq!(result.label, "proposed then script");
+    let context = TableContext {
+        task_file: &path,
+        task: &task,
+        plan: &plan,
+        condition: "test".to_string(),
+    };
+    let table = markdown(&context, &[result]);
+    assert!(
+        table.contains(
+            "`peg-in-hole-guarded.onnx` for 5 decisions, then script `insert:2,probe -x edge:1`"
+        ),
+        "{table}"
+    );
+}
+
 #[test]
 fn a_script_naming_no_target_of_the_task_is_refused_before_any_episode() {
     let (_, task) = guarded_peg();

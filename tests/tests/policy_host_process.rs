@@ -10,7 +10,7 @@ use policy_host::episode::chooser::argmax;
 use policy_host::network::{Architecture, QNetwork};
 use policy_host::onnx::PolicyMetadata;
 use rand::SeedableRng;
-use shm_types::{Belief, Channel, ControllerChoice, MessageKind, MsgHeader};
+use shm_types::{Belief, BeliefFlags, Channel, ControllerChoice, MessageKind, MsgHeader};
 use system_tests::{ChildGuard, binary, poll_until, task_path, unique_prefix};
 
 fn belief(seq: u64, shift_m: f64) -> Belief {
@@ -110,6 +110,104 @@ fn the_policy_host_answers_each_new_belief_with_the_networks_choice() {
     assert!(ok, "policy-host failed:\n{stderr}");
     assert!(stderr.contains("choices 3"), "{stderr}");
     assert!(dir.join("policy-host-inference.hgrm").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The host's newest choice for belief `seq`, sending `sent` until it comes.
+fn choice_for(
+    beliefs: &Publisher<Belief>,
+    choices: &Subscriber<ControllerChoice>,
+    sent: Belief,
+) -> ControllerChoice {
+    let seq = sent.header.seq;
+    poll_until(Duration::from_secs(20), "a choice for the belief", || {
+        let _ = beliefs.send_copy(sent);
+        std::thread::sleep(Duration::from_millis(10));
+        let mut newest = None;
+        while let Some(s) = choices.receive().unwrap() {
+            newest = Some(*s.payload());
+        }
+        newest.filter(|c| c.source_belief_seq == seq)
+    })
+}
+
+#[test]
+fn with_a_handover_the_script_chooses_after_n_decisions_of_each_episode() {
+    let prefix = unique_prefix("phho");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (path, metadata) = model(&dir, "cube-on-table");
+    let ipc = Ipc::new("ph-test", &prefix).unwrap();
+    let beliefs: Publisher<Belief> = ipc.publisher(Channel::Belief).unwrap();
+    let choices: Subscriber<ControllerChoice> = ipc.subscriber(Channel::ControllerChoice).unwrap();
+    let task_file = task_path("cube-on-table.toml");
+    let args = [
+        "--task",
+        task_file.to_str().unwrap(),
+        "--policy",
+        path.to_str().unwrap(),
+        "--prefix",
+        &prefix,
+        "--period-s",
+        "0.05",
+        "--choices",
+        "6",
+        "--output-dir",
+        dir.to_str().unwrap(),
+        "--handover-script",
+        "press -y face:1,above:1",
+        "--handover-after",
+        "2",
+    ];
+    let host = ChildGuard::spawn(&binary("proprio-policy-host"), &args);
+    let mut reference = policy_host::policy::Policy::load(&path, &metadata).unwrap();
+    let task = model::Task::load(&task_file).unwrap();
+    let layout = policy_host::features::FeatureLayout::of(&task, 7, 2);
+    let networks = |sent: &Belief, reference: &mut policy_host::policy::Policy| {
+        let mut features = vec![0.0; layout.belief_len()];
+        layout.write_belief(sent, &mut features).unwrap();
+        let mut q = vec![0.0; 10];
+        reference.q_values(&features, &mut q).unwrap();
+        argmax(&q)
+    };
+    // The second component is the heavier: the script's targets are its (5 targets a mode).
+    let heavy_second = |seq: u64, flags: u32| {
+        let mut b = belief(seq, 0.0);
+        b.components[0].heft = 0.3;
+        b.components[1].heft = 0.7;
+        b.flags = flags;
+        b
+    };
+    // "press -y face" is the cube's 5th target, "above" its 1st.
+    let expected = [None, None, Some(5 + 4), Some(5), None, None];
+    for (k, want) in expected.iter().enumerate() {
+        let seq = 10 * (k as u64 + 1);
+        // The fifth belief starts a new episode: the network chooses again.
+        let flags = if k == 4 {
+            BeliefFlags::REINITIALISED
+        } else {
+            0
+        };
+        let sent = heavy_second(seq, flags);
+        let choice = choice_for(&beliefs, &choices, sent);
+        match want {
+            None => {
+                assert_eq!(choice.q_values_valid, 1, "choice {k}");
+                assert_eq!(
+                    choice.controller_index as usize,
+                    networks(&sent, &mut reference),
+                    "choice {k}"
+                );
+            }
+            Some(index) => {
+                assert_eq!(choice.q_values_valid, 0, "choice {k}: the script's");
+                assert_eq!(choice.controller_index as usize, *index, "choice {k}");
+            }
+        }
+    }
+    let (ok, stderr) = host.wait(Duration::from_secs(10));
+    assert!(ok, "policy-host failed:\n{stderr}");
+    assert!(stderr.contains("hands over to the script"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -118,6 +118,7 @@ fn run_stack(plan: &BenchPlan, logs: &Path) -> Result<StackRun, String> {
         policy_epsilon: policy_host::episode::chooser::SHIPPED_EPSILON,
         policy_exploration_hold: 1,
         policy_switch_margin: 0.0,
+        policy_handover: None,
         episodes: 1,
         first_seed: policy_host::eval::EVAL_SEED_BASE,
         particles: plan.particles,

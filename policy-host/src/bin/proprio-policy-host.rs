@@ -3,6 +3,7 @@
 use std::process::ExitCode;
 
 use policy_host::cli::host::HostCli;
+use policy_host::episode::script::{HandoverPlan, ResolvedScript};
 use policy_host::process::{HostParams, HostPorts, PolicyHost};
 
 fn main() -> ExitCode {
@@ -30,6 +31,23 @@ fn run(cli: HostCli) -> Result<(), String> {
         cli.period_ns as f64 / 1e9,
         cli.prefix
     );
+    let handover = cli
+        .handover
+        .as_ref()
+        .map(|(script, after_decisions)| {
+            ResolvedScript::new(script, &task).map(|script| HandoverPlan {
+                script,
+                after_decisions: *after_decisions,
+            })
+        })
+        .transpose()
+        .map_err(|e| format!("--handover-script: {e}"))?;
+    if let Some((script, after)) = &cli.handover {
+        eprintln!(
+            "proprio-policy-host: hands over to the script `{script}` after {after} decisions of \
+             each episode (not the paper's method)"
+        );
+    }
     let params = HostParams {
         period_ns: cli.period_ns,
         max_choices: cli.max_choices,
@@ -38,6 +56,7 @@ fn run(cli: HostCli) -> Result<(), String> {
         exploration_hold: cli.exploration_hold,
         switch_margin: cli.switch_margin,
         seed: cli.seed,
+        handover,
     };
     let mut host = PolicyHost::new(policy, layout, ports, params);
     let _watchdog = ipc::systemd::announce_ready("proprio-policy-host", &host.heartbeat());

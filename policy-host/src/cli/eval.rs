@@ -20,6 +20,12 @@ options:
                              `target name:decisions` separated by commas, repeated until the
                              episode ends, each at the heaviest mode of the belief (for
                              example \"probe +y edge:5,probe +x edge:5,insert:16\")
+  --handover-script STEPS    also run the proposed policy for --handover-after decisions, then
+                             this script (as --script) to the end of the episode: not one of
+                             the paper's methods; needs --policy
+  --handover-after N         decisions of the policy before the handover [60]
+  --no-proposed BOOL         leave out the proposed policy's own row (with --handover-script,
+                             to run the handover alone) [false]
   --episodes N               episodes per method [100]
   --first-episode K          start at the K-th evaluation seed, to split one evaluation
                              across runs [0: seed 10000000]
@@ -89,6 +95,9 @@ impl EvalCli {
                 "--mle-policy",
                 "--no-random",
                 "--script",
+                "--handover-script",
+                "--handover-after",
+                "--no-proposed",
                 "--episodes",
                 "--first-episode",
                 "--particles",
@@ -111,8 +120,13 @@ impl EvalCli {
             USAGE,
         )?;
         let mut methods = Vec::new();
-        if let Some(policy) = flags.optional::<PathBuf>("--policy")? {
-            methods.push(Method::Proposed { policy });
+        let policy = flags.optional::<PathBuf>("--policy")?;
+        if let Some(policy) = &policy
+            && !flags.get("--no-proposed", false)?
+        {
+            methods.push(Method::Proposed {
+                policy: policy.clone(),
+            });
         }
         if let Some(policy) = flags.optional::<PathBuf>("--mle-policy")? {
             methods.push(Method::DqnMle { policy });
@@ -123,6 +137,9 @@ impl EvalCli {
         if let Some(text) = flags.optional::<String>("--script")? {
             let script = text.parse().map_err(|e| format!("--script: {e}"))?;
             methods.push(Method::Scripted { script });
+        }
+        if let Some(method) = handover(&flags, policy.as_ref())? {
+            methods.push(method);
         }
         if methods.is_empty() {
             return Err(format!("nothing to evaluate\n\n{USAGE}"));
@@ -166,4 +183,17 @@ impl EvalCli {
             particle_trace: flags.optional("--particle-trace")?,
         })
     }
+}
+
+/// The handover method of `--handover-script`, which needs the policy it hands over from.
+fn handover(flags: &Flags, policy: Option<&PathBuf>) -> Result<Option<Method>, String> {
+    let Some((script, after_decisions)) = flags.handover()? else {
+        return Ok(None);
+    };
+    let policy = policy.ok_or("--handover-script needs --policy, the policy it hands over from")?;
+    Ok(Some(Method::ProposedThenScript {
+        policy: policy.clone(),
+        script,
+        after_decisions,
+    }))
 }

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use super::Flags;
+use crate::episode::script::Script;
 
 /// Command-line help.
 pub const USAGE: &str = "usage: proprio-policy-host --task FILE --policy FILE [options]
@@ -24,7 +25,14 @@ options:
                          [1: a new choice at each decision]
   --switch-margin Q      keep the controller chosen before unless another's Q-value is higher
                          by Q (decisions saved) [0: the argmax]
-  --seed N               seed of the exploration [1]";
+  --seed N               seed of the exploration [1]
+  --handover-script STEPS
+                         after --handover-after decisions of an episode, choose by this
+                         script instead of the network to the episode's end: steps `target
+                         name:decisions`, repeated, each at the heaviest mode (for example
+                         \"probe +y edge:5,probe +x edge:5,probe -x edge:5,insert:16\"); not
+                         the paper's method (docs/decisions/0022-scripted-handover.md)
+  --handover-after N     the network's decisions in each episode before the handover [60]";
 
 /// What the command line says.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,6 +57,8 @@ pub struct HostCli {
     pub switch_margin: f32,
     /// Seed of the exploration.
     pub seed: u64,
+    /// The script the network hands over to, and after how many decisions of an episode.
+    pub handover: Option<(Script, u32)>,
 }
 
 impl HostCli {
@@ -67,6 +77,8 @@ impl HostCli {
                 "--exploration-hold",
                 "--switch-margin",
                 "--seed",
+                "--handover-script",
+                "--handover-after",
             ],
             USAGE,
         )?;
@@ -96,6 +108,7 @@ impl HostCli {
             exploration_hold,
             switch_margin,
             seed: flags.get("--seed", 1)?,
+            handover: flags.handover()?,
         })
     }
 }

@@ -12,6 +12,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::str::FromStr;
 
+use crate::episode::script::{DEFAULT_HANDOVER_AFTER_DECISIONS, Script};
+
 /// The `main` of each binary: parses the arguments (without the program name) with `parse`,
 /// then runs; a usage error prints the message and exits with 2, a failure prints
 /// `program: message` and exits with 1.
@@ -137,6 +139,29 @@ impl Flags {
             ));
         }
         Ok(margin)
+    }
+
+    /// `--handover-script STEPS` and `--handover-after N`: the script a policy hands over to and
+    /// the decisions it makes first (at least 1) [`DEFAULT_HANDOVER_AFTER_DECISIONS`]; `None`
+    /// without a script, and an error for `--handover-after` alone.
+    ///
+    /// [`DEFAULT_HANDOVER_AFTER_DECISIONS`]: crate::episode::script::DEFAULT_HANDOVER_AFTER_DECISIONS
+    pub fn handover(&self) -> Result<Option<(Script, u32)>, String> {
+        let after = self.optional::<u32>("--handover-after")?;
+        let Some(text) = self.text("--handover-script") else {
+            return match after {
+                Some(_) => Err("--handover-after needs --handover-script".to_string()),
+                None => Ok(None),
+            };
+        };
+        let script = text
+            .parse()
+            .map_err(|e| format!("--handover-script: {e}"))?;
+        let after_decisions = after.unwrap_or(DEFAULT_HANDOVER_AFTER_DECISIONS);
+        if after_decisions == 0 {
+            return Err("--handover-after must be at least 1 (0 is --script)".to_string());
+        }
+        Ok(Some((script, after_decisions)))
     }
 
     /// A path that must be given.

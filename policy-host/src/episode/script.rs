@@ -138,11 +138,45 @@ impl ResolvedScript {
     }
 }
 
+/// Where a script is: its step and the decisions left in it. It does not hold the script, so a
+/// process that owns its script can keep one beside it ([`crate::process`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ScriptCursor {
+    step: usize,
+    left: u32,
+}
+
+impl ScriptCursor {
+    /// At the first step of `script`.
+    pub fn start(script: &ResolvedScript) -> Self {
+        Self {
+            step: 0,
+            left: script.steps[0].1,
+        }
+    }
+
+    /// The controller of the next decision on `decision`'s belief: the current step's target
+    /// at the heaviest mode; moves on to the next step when this one's decisions are used up.
+    pub fn next(
+        &mut self,
+        script: &ResolvedScript,
+        decision: &Decision,
+    ) -> Result<usize, PolicyError> {
+        let steps = &script.steps;
+        if self.left == 0 {
+            self.step = (self.step + 1) % steps.len();
+            self.left = steps[self.step].1;
+        }
+        self.left -= 1;
+        let mode = heaviest_mode(decision, script.per_mode)?;
+        Ok(mode * script.per_mode + steps[self.step].0)
+    }
+}
+
 /// Plays a resolved script from its first step; one per episode.
 pub struct ScriptedChooser<'a> {
     script: &'a ResolvedScript,
-    step: usize,
-    left: u32,
+    cursor: ScriptCursor,
 }
 
 impl<'a> ScriptedChooser<'a> {
@@ -150,22 +184,79 @@ impl<'a> ScriptedChooser<'a> {
     pub fn new(script: &'a ResolvedScript) -> Self {
         Self {
             script,
-            step: 0,
-            left: script.steps[0].1,
+            cursor: ScriptCursor::start(script),
         }
     }
 }
 
 impl Chooser for ScriptedChooser<'_> {
     fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
-        let steps = &self.script.steps;
-        if self.left == 0 {
-            self.step = (self.step + 1) % steps.len();
-            self.left = steps[self.step].1;
+        self.cursor.next(self.script, decision)
+    }
+}
+
+/// A policy's handover to a script, as the policy-host process runs it: the script plays from
+/// decision `after_decisions + 1` of each episode ([`Handover`] is the same in lockstep).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct HandoverPlan {
+    /// The script, resolved against the task.
+    pub script: ResolvedScript,
+    /// Decisions the policy makes first.
+    pub after_decisions: u32,
+}
+
+/// The decisions a [`Handover`] leaves to the policy by default: 60 of the episode's 100 (30 s),
+/// chosen on the evaluation seeds against 50 (`docs/decisions/0022-scripted-handover.md`).
+pub const DEFAULT_HANDOVER_AFTER_DECISIONS: u32 = 60;
+
+/// A chooser that hands over to a script: `first` makes the first `first_decisions` decisions,
+/// then the script plays from its first step to the end of the episode. Up to the handover the
+/// episode is the one `first` would play alone; after it, the script's probes get to break a
+/// belief that `first` keeps acting on (the x lock, `docs/decisions/0022-scripted-handover.md`).
+/// One per episode.
+pub struct Handover<'a> {
+    first: &'a mut dyn Chooser,
+    script: ScriptedChooser<'a>,
+    first_decisions: u32,
+    made: u32,
+}
+
+impl<'a> Handover<'a> {
+    /// `first` for `first_decisions` decisions, then `script` from its start.
+    pub fn new(
+        first: &'a mut dyn Chooser,
+        script: &'a ResolvedScript,
+        first_decisions: u32,
+    ) -> Self {
+        Self {
+            first,
+            script: ScriptedChooser::new(script),
+            first_decisions,
+            made: 0,
         }
-        self.left -= 1;
-        let mode = heaviest_mode(decision, self.script.per_mode)?;
-        Ok(mode * self.script.per_mode + steps[self.step].0)
+    }
+
+    fn handed_over(&self) -> bool {
+        self.made > self.first_decisions
+    }
+}
+
+impl Chooser for Handover<'_> {
+    fn choose(&mut self, decision: &Decision) -> Result<usize, PolicyError> {
+        self.made = self.made.saturating_add(1);
+        if self.handed_over() {
+            self.script.choose(decision)
+        } else {
+            self.first.choose(decision)
+        }
+    }
+
+    fn last_q_values(&self) -> Option<&[f32]> {
+        if self.handed_over() {
+            None
+        } else {
+            self.first.last_q_values()
+        }
     }
 }
 
