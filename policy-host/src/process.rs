@@ -144,6 +144,14 @@ pub struct PolicyHost {
     script_cursor: Option<ScriptCursor>,
 }
 
+/// The handover's script at its first step, with a handover.
+fn script_start(params: &HostParams) -> Option<ScriptCursor> {
+    params
+        .handover
+        .as_ref()
+        .map(|h| ScriptCursor::start(&h.script))
+}
+
 /// How often the loop looks for a re-initialised belief between decisions.
 const POLL: Duration = Duration::from_millis(5);
 
@@ -175,10 +183,7 @@ impl PolicyHost {
             exploration,
             rng: ChaCha8Rng::seed_from_u64(seed),
             episode_choices: 0,
-            script_cursor: params
-                .handover
-                .as_ref()
-                .map(|h| ScriptCursor::start(&h.script)),
+            script_cursor: script_start(&params),
             params,
         }
     }
@@ -220,11 +225,7 @@ impl PolicyHost {
             // belief is not carried over, and a handover counts from here.
             self.exploration.drop_hold();
             self.episode_choices = 0;
-            self.script_cursor = self
-                .params
-                .handover
-                .as_ref()
-                .map(|h| ScriptCursor::start(&h.script));
+            self.script_cursor = script_start(&self.params);
         }
         let now = monotonic_ns();
         // An early decision at most every fifth of a period: a filter that re-initialises often

@@ -17,7 +17,8 @@ options:
   --baseline FILE            the trace to compare against, required
   --candidate FILE           the trace of the change, required
   --baseline-method NAME     the method to read from the baseline: proposed, DQN+MLE,
-                             \"random controllers\" or \"scripted sequence\" [its only one]
+                             \"random controllers\", \"scripted sequence\" or
+                             \"proposed then script\" [its only one]
   --candidate-method NAME    the method to read from the candidate [its only one]
   --out FILE                 write the comparison here as well as to standard output";
 
