@@ -14,6 +14,7 @@ use crate::episode::script::{ResolvedScript, Script};
 use crate::episode::{
     Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings,
 };
+use crate::onnx::PolicyMetadata;
 use crate::rollout::{ChooserSpec, run_episodes_with};
 use crate::train::metadata;
 
@@ -225,15 +226,7 @@ pub fn evaluate_with(
     let resolved;
     let (spec, policy) = match method {
         Method::Proposed { policy } | Method::DqnMle { policy } => (
-            ChooserSpec::Policy {
-                path: policy,
-                metadata: &expected,
-                epsilon: plan.epsilon,
-                hold_max: plan.exploration_hold,
-                switch_margin: plan.switch_margin,
-                seed: plan.seed,
-                handover: None,
-            },
+            policy_spec(policy, &expected, plan, None),
             Some(policy.clone()),
         ),
         Method::ProposedThenScript {
@@ -242,16 +235,9 @@ pub fn evaluate_with(
             after_decisions,
         } => {
             resolved = ResolvedScript::new(script, task)?;
+            let handover = Some((&resolved, *after_decisions));
             (
-                ChooserSpec::Policy {
-                    path: policy,
-                    metadata: &expected,
-                    epsilon: plan.epsilon,
-                    hold_max: plan.exploration_hold,
-                    switch_margin: plan.switch_margin,
-                    seed: plan.seed,
-                    handover: Some((&resolved, *after_decisions)),
-                },
+                policy_spec(policy, &expected, plan, handover),
                 Some(policy.clone()),
             )
         }
@@ -296,6 +282,24 @@ pub fn evaluate_with(
         _ => {}
     }
     Ok((result, episodes))
+}
+
+/// A policy file's chooser with the plan's exploration, and a handover if any.
+fn policy_spec<'a>(
+    path: &'a Path,
+    metadata: &'a PolicyMetadata,
+    plan: &EvalPlan,
+    handover: Option<(&'a ResolvedScript, u32)>,
+) -> ChooserSpec<'a> {
+    ChooserSpec::Policy {
+        path,
+        metadata,
+        epsilon: plan.epsilon,
+        hold_max: plan.exploration_hold,
+        switch_margin: plan.switch_margin,
+        seed: plan.seed,
+        handover,
+    }
 }
 
 fn summarise(
