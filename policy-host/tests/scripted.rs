@@ -1,10 +1,12 @@
 //! The scripted sequence through the evaluation harness: every decision takes the script's
 //! step at the heaviest mode of the belief it was made on, and the table names the script.
 
-use std::path::PathBuf;
+mod common;
+
+use std::path::{Path, PathBuf};
 
 use model::task::Task;
-use policy_host::eval::{EvalPlan, FilterOverrides, Method, TableContext, evaluate, markdown};
+use policy_host::eval::{EvalPlan, Method, MethodResult, TableContext, evaluate, markdown};
 
 const TARGETS_PER_MODE: usize = 10;
 
@@ -25,19 +27,18 @@ fn guarded_peg() -> (PathBuf, Task) {
 }
 
 fn plan() -> EvalPlan {
-    EvalPlan {
-        episodes: 1,
-        first_episode: 0,
-        particles: 20,
-        threads: 1,
-        seed: 1,
-        epsilon: 0.0,
-        exploration_hold: 1,
-        switch_margin: 0.0,
-        measurement_sigma_deg: None,
-        filter: FilterOverrides::default(),
-        trace_particles: false,
-    }
+    common::small_plan(1, 1)
+}
+
+/// The evaluation table of `result` alone.
+fn table_of(path: &Path, task: &Task, plan: &EvalPlan, result: MethodResult) -> String {
+    let context = TableContext {
+        task_file: path,
+        task,
+        plan,
+        condition: "test".to_string(),
+    };
+    markdown(&context, &[result])
 }
 
 /// The component with the largest heft in an observation of `components` blocks.
@@ -75,13 +76,7 @@ fn each_decision_follows_the_script_at_the_heaviest_mode() {
         assert_eq!(action / TARGETS_PER_MODE, mode, "decision {k}");
     }
     assert_eq!(result.label, "scripted sequence");
-    let context = TableContext {
-        task_file: &path,
-        task: &task,
-        plan: &plan,
-        condition: "test".to_string(),
-    };
-    let table = markdown(&context, &[result]);
+    let table = table_of(&path, &task, &plan, result);
     assert!(
         table.contains("script `probe +y edge:3,insert:2`"),
         "{table}"
@@ -135,13 +130,7 @@ fn a_handover_plays_the_policys_episode_then_the_script_at_the_heaviest_mode() {
         assert!(episode.trace[k].q_values.is_empty(), "decision {k}");
     }
     assert_eq!(result.label, "proposed then script");
-    let context = TableContext {
-        task_file: &path,
-        task: &task,
-        plan: &plan,
-        condition: "test".to_string(),
-    };
-    let table = markdown(&context, &[result]);
+    let table = table_of(&path, &task, &plan, result);
     assert!(
         table.contains(
             "`peg-in-hole-guarded.onnx` for 5 decisions, then script `insert:2,probe -x edge:1`"

@@ -2,11 +2,13 @@
 //! once, the same episodes as the run returns, and a failing writer stops the run with its
 //! error rather than losing it.
 
+mod common;
+
 use std::path::PathBuf;
 
 use model::task::Task;
 use policy_host::episode::EpisodeError;
-use policy_host::eval::{EvalPlan, FilterOverrides, Method, evaluate_with};
+use policy_host::eval::{Method, evaluate_with};
 
 fn short_cube_task() -> Task {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/tasks/cube-on-table.toml");
@@ -15,30 +17,19 @@ fn short_cube_task() -> Task {
     task
 }
 
-fn plan(episodes: usize, threads: usize) -> EvalPlan {
-    EvalPlan {
-        episodes,
-        first_episode: 0,
-        particles: 20,
-        threads,
-        seed: 1,
-        epsilon: 0.0,
-        exploration_hold: 1,
-        switch_margin: 0.0,
-        measurement_sigma_deg: None,
-        filter: FilterOverrides::default(),
-        trace_particles: false,
-    }
-}
-
 #[test]
 fn each_episode_is_handed_out_once_as_the_run_returns_it() {
     let task = short_cube_task();
     let mut handed = Vec::new();
-    let (result, episodes) = evaluate_with(&task, &Method::Random, &plan(4, 2), &mut |e| {
-        handed.push((e.seed, e.outcome, e.actions.clone()));
-        Ok(())
-    })
+    let (result, episodes) = evaluate_with(
+        &task,
+        &Method::Random,
+        &common::small_plan(4, 2),
+        &mut |e| {
+            handed.push((e.seed, e.outcome, e.actions.clone()));
+            Ok(())
+        },
+    )
     .unwrap();
     assert_eq!(result.episodes, 4);
     handed.sort_by_key(|(seed, _, _)| *seed);
@@ -53,10 +44,15 @@ fn each_episode_is_handed_out_once_as_the_run_returns_it() {
 fn a_failing_writer_stops_the_run_with_its_error() {
     let task = short_cube_task();
     let mut calls = 0;
-    let error = evaluate_with(&task, &Method::Random, &plan(6, 1), &mut |_| {
-        calls += 1;
-        Err("disk full".to_string())
-    })
+    let error = evaluate_with(
+        &task,
+        &Method::Random,
+        &common::small_plan(6, 1),
+        &mut |_| {
+            calls += 1;
+            Err("disk full".to_string())
+        },
+    )
     .unwrap_err();
     assert!(matches!(error, EpisodeError::Output(_)), "{error}");
     assert!(error.to_string().contains("disk full"), "{error}");

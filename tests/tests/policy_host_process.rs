@@ -55,121 +55,139 @@ fn model(dir: &Path, task_name: &str) -> (PathBuf, PolicyMetadata) {
     (path, metadata)
 }
 
-#[test]
-fn the_policy_host_answers_each_new_belief_with_the_networks_choice() {
-    let prefix = unique_prefix("ph");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
-    let (path, metadata) = model(&dir, "cube-on-table");
-    let ipc = Ipc::new("ph-test", &prefix).unwrap();
-    let beliefs: Publisher<Belief> = ipc.publisher(Channel::Belief).unwrap();
-    let choices: Subscriber<ControllerChoice> = ipc.subscriber(Channel::ControllerChoice).unwrap();
-    let task = task_path("cube-on-table.toml");
-    let args = [
-        "--task",
-        task.to_str().unwrap(),
-        "--policy",
-        path.to_str().unwrap(),
-        "--prefix",
-        &prefix,
-        "--period-s",
-        "0.05",
-        "--choices",
-        "3",
-        "--output-dir",
-        dir.to_str().unwrap(),
-    ];
-    let host = ChildGuard::spawn(&binary("proprio-policy-host"), &args);
+/// A policy-host process on the cube task with a fresh network, choosing every 0.05 s until
+/// `choices`, with `extra` options; the test's ports to it and the network it runs.
+struct HostUnderTest {
+    dir: PathBuf,
+    path: PathBuf,
+    metadata: PolicyMetadata,
+    beliefs: Publisher<Belief>,
+    choices: Subscriber<ControllerChoice>,
+    host: ChildGuard,
+    _ipc: Ipc,
+}
 
-    let mut reference = policy_host::policy::Policy::load(&path, &metadata).unwrap();
-    let task = model::Task::load(&task).unwrap();
-    let layout = policy_host::features::FeatureLayout::of(&task, 7, 2);
-    for (seq, shift) in [(10u64, 0.0), (20, 0.03), (30, -0.03)] {
-        let sent = belief(seq, shift);
-        let choice = poll_until(Duration::from_secs(20), "a choice for the belief", || {
-            let _ = beliefs.send_copy(sent);
+impl HostUnderTest {
+    fn start(tag: &str, choices: &str, extra: &[&str]) -> Self {
+        let prefix = unique_prefix(tag);
+        let dir = std::env::temp_dir().join(&prefix);
+        std::fs::create_dir_all(&dir).unwrap();
+        let (path, metadata) = model(&dir, "cube-on-table");
+        let ipc = Ipc::new("ph-test", &prefix).unwrap();
+        let beliefs: Publisher<Belief> = ipc.publisher(Channel::Belief).unwrap();
+        let subscriber: Subscriber<ControllerChoice> =
+            ipc.subscriber(Channel::ControllerChoice).unwrap();
+        let task = task_path("cube-on-table.toml");
+        let mut args = vec![
+            "--task",
+            task.to_str().unwrap(),
+            "--policy",
+            path.to_str().unwrap(),
+            "--prefix",
+            &prefix,
+            "--period-s",
+            "0.05",
+            "--choices",
+            choices,
+            "--output-dir",
+            dir.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let host = ChildGuard::spawn(&binary("proprio-policy-host"), &args);
+        Self {
+            dir,
+            path,
+            metadata,
+            beliefs,
+            choices: subscriber,
+            host,
+            _ipc: ipc,
+        }
+    }
+
+    /// The network the host runs, loaded here too, and the cube task's feature layout.
+    fn reference(
+        &self,
+    ) -> (
+        policy_host::policy::Policy,
+        policy_host::features::FeatureLayout,
+    ) {
+        let task = model::Task::load(&task_path("cube-on-table.toml")).unwrap();
+        (
+            policy_host::policy::Policy::load(&self.path, &self.metadata).unwrap(),
+            policy_host::features::FeatureLayout::of(&task, 7, 2),
+        )
+    }
+
+    /// The host's newest choice for belief `sent`, sending it until the choice comes.
+    fn choice_for(&self, sent: Belief) -> ControllerChoice {
+        let seq = sent.header.seq;
+        poll_until(Duration::from_secs(20), "a choice for the belief", || {
+            let _ = self.beliefs.send_copy(sent);
             std::thread::sleep(Duration::from_millis(10));
             let mut newest = None;
-            while let Some(s) = choices.receive().unwrap() {
+            while let Some(s) = self.choices.receive().unwrap() {
                 newest = Some(*s.payload());
             }
             newest.filter(|c| c.source_belief_seq == seq)
-        });
+        })
+    }
+
+    /// Waits for the host to exit; its success and standard error.
+    fn wait(self) -> (bool, String, PathBuf) {
+        let (ok, stderr) = self.host.wait(Duration::from_secs(10));
+        (ok, stderr, self.dir)
+    }
+}
+
+/// The Q-values of the 10 cube controllers that `reference` gives `belief`.
+fn q_values(
+    reference: &mut policy_host::policy::Policy,
+    layout: &policy_host::features::FeatureLayout,
+    belief: &Belief,
+) -> Vec<f32> {
+    let mut features = vec![0.0; layout.belief_len()];
+    layout.write_belief(belief, &mut features).unwrap();
+    let mut q = vec![0.0; 10];
+    reference.q_values(&features, &mut q).unwrap();
+    q
+}
+
+#[test]
+fn the_policy_host_answers_each_new_belief_with_the_networks_choice() {
+    let host = HostUnderTest::start("ph", "3", &[]);
+    let (mut reference, layout) = host.reference();
+    for (seq, shift) in [(10u64, 0.0), (20, 0.03), (30, -0.03)] {
+        let sent = belief(seq, shift);
+        let choice = host.choice_for(sent);
         assert!(choice.validate().is_ok());
-        let mut features = vec![0.0; layout.belief_len()];
-        layout.write_belief(&sent, &mut features).unwrap();
-        let mut q = vec![0.0; 10];
-        reference.q_values(&features, &mut q).unwrap();
+        let q = q_values(&mut reference, &layout, &sent);
         assert_eq!(choice.n_controllers, 10);
         assert_eq!(choice.controller_index as usize, argmax(&q));
         for (a, b) in q.iter().zip(&choice.q_values[..10]) {
             assert!((a - b).abs() < 1e-5, "Q-values differ: {a} vs {b}");
         }
     }
-    let (ok, stderr) = host.wait(Duration::from_secs(10));
+    let (ok, stderr, dir) = host.wait();
     assert!(ok, "policy-host failed:\n{stderr}");
     assert!(stderr.contains("choices 3"), "{stderr}");
     assert!(dir.join("policy-host-inference.hgrm").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The host's newest choice for belief `seq`, sending `sent` until it comes.
-fn choice_for(
-    beliefs: &Publisher<Belief>,
-    choices: &Subscriber<ControllerChoice>,
-    sent: Belief,
-) -> ControllerChoice {
-    let seq = sent.header.seq;
-    poll_until(Duration::from_secs(20), "a choice for the belief", || {
-        let _ = beliefs.send_copy(sent);
-        std::thread::sleep(Duration::from_millis(10));
-        let mut newest = None;
-        while let Some(s) = choices.receive().unwrap() {
-            newest = Some(*s.payload());
-        }
-        newest.filter(|c| c.source_belief_seq == seq)
-    })
-}
-
 #[test]
 fn with_a_handover_the_script_chooses_after_n_decisions_of_each_episode() {
-    let prefix = unique_prefix("phho");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
-    let (path, metadata) = model(&dir, "cube-on-table");
-    let ipc = Ipc::new("ph-test", &prefix).unwrap();
-    let beliefs: Publisher<Belief> = ipc.publisher(Channel::Belief).unwrap();
-    let choices: Subscriber<ControllerChoice> = ipc.subscriber(Channel::ControllerChoice).unwrap();
-    let task_file = task_path("cube-on-table.toml");
-    let args = [
-        "--task",
-        task_file.to_str().unwrap(),
-        "--policy",
-        path.to_str().unwrap(),
-        "--prefix",
-        &prefix,
-        "--period-s",
-        "0.05",
-        "--choices",
+    let host = HostUnderTest::start(
+        "phho",
         "6",
-        "--output-dir",
-        dir.to_str().unwrap(),
-        "--handover-script",
-        "press -y face:1,above:1",
-        "--handover-after",
-        "2",
-    ];
-    let host = ChildGuard::spawn(&binary("proprio-policy-host"), &args);
-    let mut reference = policy_host::policy::Policy::load(&path, &metadata).unwrap();
-    let task = model::Task::load(&task_file).unwrap();
-    let layout = policy_host::features::FeatureLayout::of(&task, 7, 2);
-    let networks = |sent: &Belief, reference: &mut policy_host::policy::Policy| {
-        let mut features = vec![0.0; layout.belief_len()];
-        layout.write_belief(sent, &mut features).unwrap();
-        let mut q = vec![0.0; 10];
-        reference.q_values(&features, &mut q).unwrap();
-        argmax(&q)
-    };
+        &[
+            "--handover-script",
+            "press -y face:1,above:1",
+            "--handover-after",
+            "2",
+        ],
+    );
+    let (mut reference, layout) = host.reference();
     // The second component is the heavier: the script's targets are its (5 targets a mode).
     let heavy_second = |seq: u64, flags: u32| {
         let mut b = belief(seq, 0.0);
@@ -189,13 +207,13 @@ fn with_a_handover_the_script_chooses_after_n_decisions_of_each_episode() {
             0
         };
         let sent = heavy_second(seq, flags);
-        let choice = choice_for(&beliefs, &choices, sent);
+        let choice = host.choice_for(sent);
         match want {
             None => {
                 assert_eq!(choice.q_values_valid, 1, "choice {k}");
                 assert_eq!(
                     choice.controller_index as usize,
-                    networks(&sent, &mut reference),
+                    argmax(&q_values(&mut reference, &layout, &sent)),
                     "choice {k}"
                 );
             }
@@ -205,7 +223,7 @@ fn with_a_handover_the_script_chooses_after_n_decisions_of_each_episode() {
             }
         }
     }
-    let (ok, stderr) = host.wait(Duration::from_secs(10));
+    let (ok, stderr, dir) = host.wait();
     assert!(ok, "policy-host failed:\n{stderr}");
     assert!(stderr.contains("hands over to the script"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
