@@ -9,7 +9,9 @@
 use tract_onnx::pb;
 use tract_onnx::pb::tensor_proto::DataType;
 
-use crate::network::{Dense, QNetwork};
+use nalgebra::{DMatrix, DVector};
+
+use crate::network::{Architecture, Block, Dense, QNetwork};
 
 /// ONNX IR version written (that of opset 13's release).
 const IR_VERSION: i64 = 7;
@@ -224,4 +226,63 @@ fn value_info(name: &str, width: usize) -> pb::ValueInfoProto {
         }),
         ..Default::default()
     }
+}
+
+/// The network whose weights `model` holds, read back from the initializers [`model`] writes,
+/// for `architecture`: the inverse of the export, so that training can continue from a
+/// shipped policy. Fails, naming the tensor, if one is missing or has another shape.
+pub fn read_network(
+    model: &pb::ModelProto,
+    architecture: Architecture,
+) -> Result<QNetwork, String> {
+    let graph = model.graph.as_ref().ok_or("the model has no graph")?;
+    let dense = |name: &str, outputs: usize, inputs: usize| -> Result<Dense, String> {
+        let w = initializer(graph, &format!("{name}.w"), &[outputs, inputs])?;
+        let b = initializer(graph, &format!("{name}.b"), &[outputs])?;
+        Ok(Dense {
+            w: DMatrix::from_row_slice(outputs, inputs, w),
+            b: DVector::from_column_slice(b),
+        })
+    };
+    let h = architecture.hidden;
+    let blocks = (0..architecture.blocks)
+        .map(|k| {
+            Ok(Block {
+                first: dense(&format!("block{k}.first"), h, h)?,
+                second: dense(&format!("block{k}.second"), h, h)?,
+            })
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok(QNetwork {
+        architecture,
+        input: dense("input", h, architecture.inputs)?,
+        blocks,
+        value: dense("value", 1, h)?,
+        advantage: dense("advantage", architecture.actions, h)?,
+    })
+}
+
+/// The values of the f32 initializer `name`, which must have the shape `dims`.
+fn initializer<'a>(
+    graph: &'a pb::GraphProto,
+    name: &str,
+    dims: &[usize],
+) -> Result<&'a [f32], String> {
+    let tensor = graph
+        .initializer
+        .iter()
+        .find(|t| t.name == name)
+        .ok_or_else(|| format!("no initializer `{name}`"))?;
+    let expected: Vec<i64> = dims.iter().map(|d| *d as i64).collect();
+    let count: usize = dims.iter().product();
+    let is_float = tensor.data_type == DataType::Float as i32;
+    if !is_float || tensor.dims != expected || tensor.float_data.len() != count {
+        return Err(format!(
+            "initializer `{name}` is {:?} with {} f32 values, expected f32 {dims:?} \
+             (only models exported by proprio can be read back)",
+            tensor.dims,
+            tensor.float_data.len()
+        ));
+    }
+    Ok(&tensor.float_data)
 }

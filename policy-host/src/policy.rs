@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use tract_onnx::prelude::*;
 
+use crate::network::{Architecture, QNetwork};
 use crate::onnx::{METADATA_KEYS, PolicyMetadata};
 
 /// Why a policy cannot be used.
@@ -132,34 +133,25 @@ pub struct Policy {
 impl Policy {
     /// Loads `path` and its golden file and checks both against `expected`.
     pub fn load(path: &Path, expected: &PolicyMetadata) -> Result<Self, PolicyError> {
-        let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
-            path: path.into(),
-            source,
-        })?;
-        let corrupt = |e: &dyn std::fmt::Display| PolicyError::Corrupt {
-            path: path.into(),
-            reason: format!("{e:#}"),
-        };
-        let proto = tract_onnx::onnx()
-            .proto_model_for_read(&mut bytes.as_slice())
-            .map_err(|e| corrupt(&e))?;
+        let bad = |e: &dyn std::fmt::Display| corrupt(path, e);
+        let proto = read_proto(path)?;
         let metadata = read_metadata(path, &proto)?;
         check_task(path, &metadata, expected)?;
         let model = tract_onnx::onnx()
             .model_for_proto_model(&proto)
             .and_then(|m| m.into_typed())
-            .map_err(|e| corrupt(&e))?;
+            .map_err(|e| bad(&e))?;
         check_shapes(path, &model, &metadata)?;
         let plan = model
             .into_optimized()
             .and_then(|m| m.into_runnable())
-            .map_err(|e| corrupt(&e))?;
-        let state = plan.spawn().map_err(|e| corrupt(&e))?;
+            .map_err(|e| bad(&e))?;
+        let state = plan.spawn().map_err(|e| bad(&e))?;
         let inputs = input_len(&metadata);
         let mut policy = Self {
             metadata,
             state,
-            input: Tensor::zero::<f32>(&[1, inputs]).map_err(|e| corrupt(&e))?,
+            input: Tensor::zero::<f32>(&[1, inputs]).map_err(|e| bad(&e))?,
         };
         policy.check_golden(path)?;
         Ok(policy)
@@ -230,19 +222,56 @@ impl Policy {
         }
         let mut q = vec![0.0; golden.output.len()];
         self.q_values(&golden.input, &mut q)?;
-        for (index, (found, expected)) in q.iter().zip(&golden.output).enumerate() {
-            if (found - expected).abs() > golden.tolerance || !found.is_finite() {
-                return Err(PolicyError::GoldenMismatch {
-                    path: path.into(),
-                    index,
-                    found: *found,
-                    expected: *expected,
-                    tolerance: golden.tolerance,
-                });
-            }
-        }
-        Ok(())
+        compare_golden(path, &q, &golden)
     }
+}
+
+/// The trainer's own network of the policy file `path`, for training onward from it: the file
+/// is checked as [`Policy::load`] checks it, its weights are read back, and the trainer's
+/// forward pass must reproduce the golden output as tract does.
+pub fn load_network(path: &Path, expected: &PolicyMetadata) -> Result<QNetwork, PolicyError> {
+    let policy = Policy::load(path, expected)?;
+    let metadata = policy.metadata();
+    let architecture = Architecture::paper(input_len(metadata), metadata.n_controllers);
+    let network = crate::onnx::read_network(&read_proto(path)?, architecture)
+        .map_err(|reason| corrupt(path, &reason))?;
+    let golden = read_golden(&golden_path(path))?;
+    compare_golden(path, &network.q_values_one(&golden.input), &golden)?;
+    Ok(network)
+}
+
+/// The ONNX protobuf of the file `path`.
+fn read_proto(path: &Path) -> Result<tract_onnx::pb::ModelProto, PolicyError> {
+    let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
+        path: path.into(),
+        source,
+    })?;
+    tract_onnx::onnx()
+        .proto_model_for_read(&mut bytes.as_slice())
+        .map_err(|e| corrupt(path, &e))
+}
+
+fn corrupt(path: &Path, e: &dyn std::fmt::Display) -> PolicyError {
+    PolicyError::Corrupt {
+        path: path.into(),
+        reason: format!("{e:#}"),
+    }
+}
+
+/// Whether the Q-values `q` of the model `path` on the golden input are the golden output.
+fn compare_golden(path: &Path, q: &[f32], golden: &Golden) -> Result<(), PolicyError> {
+    for (index, (found, expected)) in q.iter().zip(&golden.output).enumerate() {
+        if (found - expected).abs() > golden.tolerance || !found.is_finite() {
+            return Err(PolicyError::GoldenMismatch {
+                path: path.into(),
+                index,
+                found: *found,
+                expected: *expected,
+                tolerance: golden.tolerance,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Input features a model of `metadata` takes.

@@ -34,7 +34,7 @@ use crate::features::{BELIEF_LAYOUT, POINT_LAYOUT};
 use crate::network::{Architecture, QNetwork};
 use crate::onnx::{self, PolicyMetadata};
 use crate::plot::{Chart, Scale, Series};
-use crate::policy::{Golden, golden_path};
+use crate::policy::{Golden, PolicyError, golden_path, load_network};
 use crate::progress::Progress;
 use crate::rollout::{ChooserSpec, run_episodes};
 
@@ -92,6 +92,10 @@ pub struct TrainingPlan {
     /// off-policy learner can take the values of actions that random switching rarely carries
     /// through (decision 0020). `None` is the paper's scheme.
     pub script: Option<(Script, usize)>,
+    /// A policy file (`NAME.onnx` with its golden file) whose network the training starts
+    /// from instead of a freshly initialised one: more of the scheme's rounds for a network
+    /// trained before, on the task as it is now. `None` is the paper's scheme.
+    pub start_from: Option<PathBuf>,
 }
 
 /// What a training run did.
@@ -157,6 +161,9 @@ pub enum TrainingError {
         /// What failed.
         reason: String,
     },
+    /// The policy to start from cannot be used.
+    #[error("the policy to start from: {0}")]
+    StartFrom(#[from] PolicyError),
     /// Training diverged.
     #[error("training diverged after {steps} steps: {what}")]
     Diverged {
@@ -256,14 +263,17 @@ impl<'a> Run<'a> {
         let runner = EpisodeRunner::new(task, plan.runner.clone())?;
         let shape = (runner.feature_len(), runner.n_controllers());
         let mut rng = ChaCha8Rng::seed_from_u64(plan.seed);
-        let architecture = Architecture::paper(shape.0, shape.1);
-        let trainer = Trainer::new(architecture, plan.dqn, &mut rng);
+        let metadata = metadata(task, &runner, plan.observability);
+        let trainer = match &plan.start_from {
+            Some(path) => Trainer::from_network(load_network(path, &metadata)?, plan.dqn),
+            None => Trainer::new(Architecture::paper(shape.0, shape.1), plan.dqn, &mut rng),
+        };
         Ok(Self {
             task,
             plan,
             out,
             shape,
-            metadata: metadata(task, &runner, plan.observability),
+            metadata,
             mirror: mirror_shape(plan, &runner),
             loss_bound: loss_bound(&plan.dqn, plan.costs),
             rng,
@@ -890,6 +900,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
     let first_loss = report
         .curve
         .first()
+        .filter(|_| plan.initial_steps > 0)
         .map_or("–".to_string(), |p| format!("{:.4}", p.1));
     let [random_s, first_s, greedy_s, final_s] = report.wall_s;
     let total_s: f64 =
@@ -912,7 +923,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
     };
     format!(
         "# Training `{name}`\n\n\
-         Task file `{task}`, observability {obs:?}, seed {seed}.{reuse}\n\n\
+         Task file `{task}`, observability {obs:?}, seed {seed}.{start}{reuse}\n\n\
          | setting | value |\n|---|---|\n\
          | random episodes | {re} |\n{script_setting}| greedy episodes (ε = {eps}) | {ge} in {rounds} round(s) |\n\
          | exploration: each random controller held for | 1..={hold} decisions |\n\
@@ -935,6 +946,10 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         task = task_file.display(),
         obs = plan.observability,
         seed = plan.seed,
+        start = plan.start_from.as_ref().map_or(String::new(), |p| format!(
+            " Started from the network of `{}`, not a freshly initialised one.",
+            p.display()
+        )),
         reuse = reuse_note(plan, report),
         re = report.episodes.0 - report.scripted.map_or(0, |s| s.episodes),
         script_setting = script_setting(plan, report),

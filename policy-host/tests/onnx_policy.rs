@@ -175,3 +175,26 @@ fn a_missing_or_malformed_golden_file_is_refused() {
     let error = Policy::load(&path, &metadata()).err().expect("refused");
     assert!(matches!(error, PolicyError::Io { .. }), "{error}");
 }
+
+#[test]
+fn the_weights_read_back_from_a_model_are_the_ones_exported() {
+    let net = network(3);
+    let proto = onnx::model(&net, &metadata());
+    assert_eq!(
+        onnx::read_network(&proto, net.architecture),
+        Ok(net.clone())
+    );
+
+    let mut missing = proto.clone();
+    let graph = missing.graph.as_mut().unwrap();
+    graph.initializer.retain(|t| t.name != "block2.second.b");
+    let error = onnx::read_network(&missing, net.architecture).unwrap_err();
+    assert!(error.contains("block2.second.b"), "{error}");
+
+    let wider = Architecture {
+        hidden: 65,
+        ..net.architecture
+    };
+    let error = onnx::read_network(&proto, wider).unwrap_err();
+    assert!(error.contains("expected f32 [65"), "{error}");
+}

@@ -70,7 +70,11 @@ options:
   --timeout-is-failure BOOL  a timeout ends the episode as a failure (terminal, penalised) [false]
   --reuse DIR                start from the rollouts a run saved in DIR: its random episodes
                              replace the random stage, its greedy episodes join the greedy
-                             data, the rounds add --greedy-episodes more (0: only retrain)";
+                             data, the rounds add --greedy-episodes more (0: only retrain)
+  --start-from FILE          train onward from this policy's network (NAME.onnx with its
+                             golden file, for the same task and observability) instead of a
+                             fresh one; with --random-episodes 0 --initial-steps 0 the first
+                             round runs greedy in it as it is";
 
 /// What the command line says.
 pub struct TrainCli {
@@ -133,6 +137,7 @@ impl TrainCli {
                 "--inconsistency-rise",
                 "--script",
                 "--script-episodes",
+                "--start-from",
             ],
             USAGE,
         )?;
@@ -182,6 +187,7 @@ impl TrainCli {
             },
             reuse: flags.optional("--reuse")?,
             script: script(&flags)?,
+            start_from: flags.optional("--start-from")?,
         };
         if plan.runner.estimator.particles < 2 || plan.threads == 0 {
             return Err("--particles must be at least 2 and --threads at least 1".into());
