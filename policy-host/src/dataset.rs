@@ -232,6 +232,10 @@ pub struct Transition<'a> {
     /// never succeeding, −1/(1−γ), after a timeout that is not a failure: the episode's own
     /// verdict on the step, for Monte-Carlo mixed targets.
     pub return_to_go: f32,
+    /// The discount of the value at `next`: γ for one decision, γᵏ when `next` is k decisions
+    /// on (see [`Costs::bootstrap_at_switch`]), and `reward` then sums those k decisions'
+    /// discounted costs.
+    pub discount: f32,
 }
 
 /// What the outcomes cost, beyond −1 per action.
@@ -244,6 +248,12 @@ pub struct Costs {
     pub timeout_is_failure: bool,
     /// The discount γ of the returns.
     pub gamma: f32,
+    /// Bootstrap each step's value where the episode's choice next changes, not at the next
+    /// decision: the choices of a run of the same controller are one temporally extended
+    /// action (an option), whose worth shows only once it is carried through. A guarded probe
+    /// takes about five decisions; bootstrapped at the next one, its value is that of whatever
+    /// the network would switch to half-way. `false` is plain one-step Q-learning.
+    pub bootstrap_at_switch: bool,
 }
 
 /// The transitions of `episode`. A success ends in a terminal state of value 0; a failure
@@ -276,15 +286,33 @@ pub fn transitions(episode: &Episode, costs: Costs) -> impl Iterator<Item = Tran
         to_go = reward(k) + costs.gamma * to_go;
         returns[k] = to_go;
     }
+    let actions = &episode.actions;
     episode.actions.iter().enumerate().map(move |(k, a)| {
-        let final_step = k == last;
+        let end = match costs.bootstrap_at_switch {
+            true => run_end(actions, k),
+            false => k + 1,
+        };
+        let (mut cost, mut discount) = (0.0, 1.0);
+        for j in k..end {
+            cost += discount * reward(j);
+            discount *= costs.gamma;
+        }
         Transition {
             observation: &episode.observations[k],
             action: *a,
-            next: &episode.observations[k + 1],
-            reward: reward(k),
-            terminal: final_step && terminal,
+            next: &episode.observations[end],
+            reward: cost,
+            terminal: end == last + 1 && terminal,
             return_to_go: returns[k],
+            discount,
         }
     })
+}
+
+/// The first decision after `k` that chose another controller than `k` (or the end).
+fn run_end(actions: &[u32], k: usize) -> usize {
+    actions[k + 1..]
+        .iter()
+        .position(|a| *a != actions[k])
+        .map_or(actions.len(), |offset| k + 1 + offset)
 }

@@ -138,7 +138,7 @@ impl Trainer {
                     t.reward
                 } else {
                     let column: Vec<f32> = q_online.column(i).iter().copied().collect();
-                    t.reward + self.settings.gamma * q_target[(argmax(&column), i)]
+                    t.reward + t.discount * q_target[(argmax(&column), i)]
                 };
                 let beta = self.settings.monte_carlo_mix;
                 (1.0 - beta) * bootstrapped + beta * t.return_to_go

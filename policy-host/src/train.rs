@@ -933,6 +933,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
          | γ | {gamma} |\n| Adam learning rate | {lr:e} |\n| L2 (coupled) | {l2} |\n\
          | target network copy every | {target} steps |\n| failure penalty | {penalty} |\n\
          | Monte-Carlo mix β | {beta} |\n\
+         | bootstrapped at the next change of controller | {at_switch} |\n\
          | particles in training | {particles} |\n\
          | filter solver substeps (worlds with the arm) | {substeps} |\n| rollout threads | {threads} |\n\n\
          | stage | wall time (s) | result |\n|---|---|---|\n\
@@ -970,6 +971,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
         l2 = plan.dqn.adam.l2,
         target = plan.dqn.target_update_steps,
         beta = plan.dqn.monte_carlo_mix,
+        at_switch = plan.costs.bootstrap_at_switch,
         penalty = penalty,
         particles = plan.runner.estimator.particles,
         substeps = plan
@@ -1035,6 +1037,7 @@ mod tests {
             failure_penalty: 50.0,
             timeout_is_failure: false,
             gamma: 0.98,
+            bootstrap_at_switch: false,
         };
         // 1 / (1 − 0.98) = 50 actions, plus the penalty of 50: an error of 200, squared by
         // default, linear beyond δ = 1.

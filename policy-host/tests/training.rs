@@ -126,6 +126,7 @@ fn costs(failure_penalty: f32, timeout_is_failure: bool) -> Costs {
         failure_penalty,
         timeout_is_failure,
         gamma: 0.98,
+        bootstrap_at_switch: false,
     }
 }
 
@@ -203,4 +204,48 @@ fn damaged_episode_files_are_refused_with_the_place_of_the_damage() {
         Err(DatasetError::Io { .. })
     ));
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn bootstrapped_at_the_switch_a_run_of_one_controller_is_one_step() {
+    let mut episode = episodes(1, 3).remove(0);
+    episode.outcome = Outcome::LoadLimit;
+    episode.actions = vec![2, 2, 2, 0, 1, 1];
+    episode.observations = (0..=6).map(|k| vec![k as f32; FEATURES]).collect();
+    let at_switch = Costs {
+        bootstrap_at_switch: true,
+        ..costs(50.0, false)
+    };
+    let all: Vec<Transition> = transitions(&episode, at_switch).collect();
+    let g = 0.98f32;
+    // (next observation's index, cost, discount, terminal) of each step.
+    let expected = [
+        (3, -(1.0 + g + g * g), g * g * g, false),
+        (3, -(1.0 + g), g * g, false),
+        (3, -1.0, g, false),
+        (4, -1.0, g, false),
+        (6, -1.0 - g * 51.0, g * g, true),
+        (6, -51.0, g, true),
+    ];
+    assert_eq!(all.len(), expected.len());
+    for (t, (next, cost, discount, terminal)) in all.iter().zip(expected) {
+        assert_eq!(t.next[0], next as f32);
+        assert!(
+            (t.reward - cost).abs() < 1e-4,
+            "{} against {cost}",
+            t.reward
+        );
+        assert!((t.discount - discount).abs() < 1e-6);
+        assert_eq!(t.terminal, terminal);
+    }
+    // One-step Q-learning is the same episode bootstrapped at every decision.
+    let plain: Vec<Transition> = transitions(&episode, costs(50.0, false)).collect();
+    for (k, t) in plain.iter().enumerate() {
+        assert_eq!(t.next[0], (k + 1) as f32);
+        assert_eq!(t.discount, g);
+    }
+    // The returns do not depend on where the value is bootstrapped.
+    for (a, b) in all.iter().zip(&plain) {
+        assert_eq!(a.return_to_go, b.return_to_go);
+    }
 }

@@ -68,6 +68,9 @@ options:
                              y = (1 − β) y_double-Q + β G; 0 is plain double Q-learning [0]
   --failure-penalty X        extra cost of a failure, in actions [50]
   --timeout-is-failure BOOL  a timeout ends the episode as a failure (terminal, penalised) [false]
+  --bootstrap-at-switch BOOL bootstrap each step's value at the decision where the episode's
+                             choice next changes, so that a run of one controller counts as
+                             one action carried through; false is one-step Q-learning [false]
   --reuse DIR                start from the rollouts a run saved in DIR: its random episodes
                              replace the random stage, its greedy episodes join the greedy
                              data, the rounds add --greedy-episodes more (0: only retrain)
@@ -138,6 +141,7 @@ impl TrainCli {
                 "--script",
                 "--script-episodes",
                 "--start-from",
+                "--bootstrap-at-switch",
             ],
             USAGE,
         )?;
@@ -184,6 +188,7 @@ impl TrainCli {
                 failure_penalty: flags.get("--failure-penalty", crate::train::FAILURE_PENALTY)?,
                 timeout_is_failure: flags.get("--timeout-is-failure", false)?,
                 gamma: dqn.gamma,
+                bootstrap_at_switch: flags.get("--bootstrap-at-switch", false)?,
             },
             reuse: flags.optional("--reuse")?,
             script: script(&flags)?,
