@@ -21,7 +21,8 @@ use crate::network::{Adam, AdamSettings, Architecture, QNetwork, Tape};
 /// Settings of the learner.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DqnSettings {
-    /// Discount γ (the paper: 0.98).
+    /// Discount γ (the paper: 0.98). The transitions carry it, as `Costs::gamma` made them
+    /// (`Transition::discount`); training passes this one there.
     pub gamma: f32,
     /// Transitions per gradient step.
     pub batch: usize,
