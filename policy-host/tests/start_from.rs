@@ -80,8 +80,7 @@ fn a_run_without_steps_exports_the_network_it_started_from() {
 fn a_policy_of_another_task_is_refused_before_any_episode() {
     let out = temp_dir("other");
     let error = run_without_steps(&repo("policy-host/models/cube-on-table.onnx"), &out)
-        .err()
-        .expect("refused");
+        .expect_err("refused");
     assert!(
         matches!(
             error,
