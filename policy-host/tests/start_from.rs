@@ -77,7 +77,7 @@ fn a_run_without_steps_exports_the_network_it_started_from() {
 }
 
 #[test]
-fn a_policy_of_another_task_is_refused_before_any_episode() {
+fn a_policy_of_another_task_is_refused_and_no_model_is_written() {
     let out = temp_dir("other");
     let error = run_without_steps(&repo("policy-host/models/cube-on-table.onnx"), &out)
         .expect_err("refused");
