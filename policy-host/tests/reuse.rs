@@ -3,12 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use policy_host::cli::train::TrainCli;
 use policy_host::dataset::Rollouts;
 use policy_host::episode::{Episode, Outcome};
 use policy_host::train::train;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+mod common;
 
 /// PEG-IN-HOLE's belief features and controllers.
 const FEATURES: usize = 54;
@@ -68,30 +69,29 @@ fn temp_dir(name: &str) -> PathBuf {
 
 /// Retrains (no new episodes) from `reuse`; returns the gradient steps taken and the report.
 fn retrain(reuse: &Path, out: &Path) -> (f64, String) {
-    let args: Vec<String> = [
-        "--task",
-        task_file().to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--reuse",
-        reuse.to_str().unwrap(),
-        "--greedy-episodes",
-        "0",
-        "--initial-steps",
-        &INITIAL_STEPS.to_string(),
-        "--final-steps",
-        &FINAL_STEPS.to_string(),
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let cli = TrainCli::parse(&args).unwrap();
-    let mut plan = cli.plan;
-    plan.name = "reused".into();
-    let task = model::Task::load(&cli.task).unwrap();
+    let initial = INITIAL_STEPS.to_string();
+    let final_steps = FINAL_STEPS.to_string();
+    let (task_path, plan) = common::training_plan(
+        &[
+            "--task",
+            task_file().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--reuse",
+            reuse.to_str().unwrap(),
+            "--greedy-episodes",
+            "0",
+            "--initial-steps",
+            &initial,
+            "--final-steps",
+            &final_steps,
+        ],
+        "reused",
+    );
+    let task = model::Task::load(&task_path).unwrap();
     let (_, report) = train(&task, &plan, out).unwrap();
     assert!(report.model.exists(), "{}", report.model.display());
-    let text = policy_host::train::report_markdown(&cli.task, &plan, &report);
+    let text = policy_host::train::report_markdown(&task_path, &plan, &report);
     (report.curve.last().expect("a curve").0, text)
 }
 

@@ -149,40 +149,37 @@ fn a_script_naming_no_target_of_the_task_is_refused_before_any_episode() {
 
 #[test]
 fn scripted_episodes_join_the_first_data_set_of_a_training_run() {
-    use policy_host::cli::train::TrainCli;
     use policy_host::dataset::Rollouts;
     use policy_host::train::{report_markdown, train};
 
     let (path, mut task) = guarded_peg();
     task.episode.max_actions = 6;
     let out = std::env::temp_dir().join(format!("proprio-scripted-train-{}", std::process::id()));
-    let args: Vec<String> = [
-        "--task",
-        path.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--random-episodes",
-        "1",
-        "--script",
-        "probe +y edge:2,insert:1",
-        "--script-episodes",
-        "2",
-        "--greedy-episodes",
-        "0",
-        "--initial-steps",
-        "50",
-        "--final-steps",
-        "50",
-        "--particles",
-        "10",
-        "--threads",
-        "1",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let mut plan = TrainCli::parse(&args).unwrap().plan;
-    plan.name = "scripted".into();
+    let (_, plan) = common::training_plan(
+        &[
+            "--task",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--random-episodes",
+            "1",
+            "--script",
+            "probe +y edge:2,insert:1",
+            "--script-episodes",
+            "2",
+            "--greedy-episodes",
+            "0",
+            "--initial-steps",
+            "50",
+            "--final-steps",
+            "50",
+            "--particles",
+            "10",
+            "--threads",
+            "1",
+        ],
+        "scripted",
+    );
     let (_, report) = train(&task, &plan, &out).unwrap();
     let scripted = report.scripted.expect("the scripted stage ran");
     assert_eq!(scripted.episodes, 2);

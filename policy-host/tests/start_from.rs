@@ -3,12 +3,13 @@
 
 use std::path::{Path, PathBuf};
 
-use policy_host::cli::train::TrainCli;
 use policy_host::features::BELIEF_LAYOUT;
 use policy_host::network::QNetwork;
 use policy_host::onnx::PolicyMetadata;
 use policy_host::policy::{Policy, PolicyError, golden_path, load_network, read_golden};
 use policy_host::train::{TrainingError, train};
+
+mod common;
 
 fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -24,29 +25,26 @@ fn temp_dir(name: &str) -> PathBuf {
 
 /// A run on PEG-IN-HOLE from `start` with no episodes and no gradient steps.
 fn run_without_steps(start: &Path, out: &Path) -> Result<QNetwork, TrainingError> {
-    let args: Vec<String> = [
-        "--task",
-        repo("assets/tasks/peg-in-hole.toml").to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--start-from",
-        start.to_str().unwrap(),
-        "--random-episodes",
-        "0",
-        "--greedy-episodes",
-        "0",
-        "--initial-steps",
-        "0",
-        "--final-steps",
-        "0",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let cli = TrainCli::parse(&args).unwrap();
-    let mut plan = cli.plan;
-    plan.name = "continued".into();
-    let task = model::Task::load(&cli.task).unwrap();
+    let (task_path, plan) = common::training_plan(
+        &[
+            "--task",
+            repo("assets/tasks/peg-in-hole.toml").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--start-from",
+            start.to_str().unwrap(),
+            "--random-episodes",
+            "0",
+            "--greedy-episodes",
+            "0",
+            "--initial-steps",
+            "0",
+            "--final-steps",
+            "0",
+        ],
+        "continued",
+    );
+    let task = model::Task::load(&task_path).unwrap();
     train(&task, &plan, out).map(|(network, _)| network)
 }
 

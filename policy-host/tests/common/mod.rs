@@ -1,6 +1,12 @@
 //! What several of the policy-host tests share.
 
+#![allow(dead_code)] // each test file uses its own part of this
+
+use std::path::PathBuf;
+
+use policy_host::cli::train::TrainCli;
 use policy_host::eval::{EvalPlan, FilterOverrides};
+use policy_host::train::TrainingPlan;
 
 /// A small evaluation: `episodes` greedy episodes at 20 particles on `threads` workers, the
 /// filter's defaults, exploration seed 1.
@@ -18,4 +24,14 @@ pub fn small_plan(episodes: usize, threads: usize) -> EvalPlan {
         filter: FilterOverrides::default(),
         trace_particles: false,
     }
+}
+
+/// The `proprio-train` command line `args` (without the program name), parsed, with the policy
+/// named `name`: the task file and the plan.
+pub fn training_plan(args: &[&str], name: &str) -> (PathBuf, TrainingPlan) {
+    let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    let cli = TrainCli::parse(&args).unwrap();
+    let mut plan = cli.plan;
+    plan.name = name.into();
+    (cli.task, plan)
 }
