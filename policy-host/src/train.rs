@@ -834,6 +834,17 @@ fn plot_curve(
 }
 
 /// Where reused rollouts came from, for the report: their wall time is not in this run's.
+/// The encoder noise the run had: the filter's sigma, and the simulated encoders' if it differs.
+fn encoder_sigma_note(task: &Task, plan: &TrainingPlan) -> String {
+    let assumed_deg = task.encoder.sigma_deg;
+    match plan.runner.measurement_sigma_rad.map(f64::to_degrees) {
+        None => format!("encoder sigma {assumed_deg:.1} deg"),
+        Some(simulated_deg) => format!(
+            "encoder sigma {assumed_deg:.1} deg assumed by the filter, {simulated_deg:.1} deg simulated"
+        ),
+    }
+}
+
 /// The settings row of the scripted episodes, if any ran.
 fn script_setting(plan: &TrainingPlan, report: &TrainingReport) -> String {
     match (&plan.script, report.scripted) {
@@ -888,7 +899,14 @@ fn validation_note(report: &TrainingReport) -> String {
 }
 
 /// The run as Markdown: settings, outcome, wall times and the loss at the end of each stage.
-pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingReport) -> String {
+/// `task` is the task as trained on (its encoder sigma perhaps scaled by the caller), loaded
+/// from `task_file`.
+pub fn report_markdown(
+    task_file: &Path,
+    task: &Task,
+    plan: &TrainingPlan,
+    report: &TrainingReport,
+) -> String {
     let loss_at = |step: f64| {
         report
             .curve
@@ -923,7 +941,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
     };
     format!(
         "# Training `{name}`\n\n\
-         Task file `{task}`, observability {obs:?}, seed {seed}.{start}{reuse}\n\n\
+         Task file `{task}`, observability {obs:?}, seed {seed}, {sigma}.{start}{reuse}\n\n\
          | setting | value |\n|---|---|\n\
          | random episodes | {re} |\n{script_setting}| greedy episodes (ε = {eps}) | {ge} in {rounds} round(s) |\n\
          | exploration: each random controller held for | 1..={hold} decisions |\n\
@@ -945,6 +963,7 @@ pub fn report_markdown(task_file: &Path, plan: &TrainingPlan, report: &TrainingR
          ![training curve]({name}.training.png)\n",
         name = plan.name,
         task = task_file.display(),
+        sigma = encoder_sigma_note(task, plan),
         obs = plan.observability,
         seed = plan.seed,
         start = plan.start_from.as_ref().map_or(String::new(), |p| format!(

@@ -351,6 +351,26 @@ fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
     assert!(e.contains("--exploration-hold"), "{e}");
 }
 
+#[test]
+fn training_and_evaluation_scale_the_encoder_sigma_alike_and_refuse_what_is_not_a_factor() {
+    let train = |extra: &[&str]| TrainCli::parse(&args_then(&["--task", "t", "--out", "o"], extra));
+    assert_eq!(train(&[]).unwrap().encoder_sigma_scale, 1.0);
+    let doubled = train(&["--encoder-sigma-scale", "2"]).unwrap();
+    assert_eq!(doubled.encoder_sigma_scale, 2.0);
+    assert_eq!(
+        eval(&["--encoder-sigma-scale", "2"])
+            .unwrap()
+            .encoder_sigma_scale,
+        2.0
+    );
+    for bad in ["0", "-1", "nan", "inf", "twice"] {
+        let e = train(&["--encoder-sigma-scale", bad]).err().unwrap();
+        assert!(e.starts_with("--encoder-sigma-scale: "), "{bad}: {e}");
+        let e = eval(&["--encoder-sigma-scale", bad]).err().unwrap();
+        assert!(e.starts_with("--encoder-sigma-scale: "), "{bad}: {e}");
+    }
+}
+
 /// A task and a policy, then `extra`: what the evaluation and the host both need.
 fn with_a_policy(extra: &[&str]) -> Vec<String> {
     args_then(&["--task", "t", "--policy", "p.onnx"], extra)

@@ -91,7 +91,7 @@ fn retrain(reuse: &Path, out: &Path) -> (f64, String) {
     let task = model::Task::load(&task_path).unwrap();
     let (_, report) = train(&task, &plan, out).unwrap();
     assert!(report.model.exists(), "{}", report.model.display());
-    let text = policy_host::train::report_markdown(&task_path, &plan, &report);
+    let text = policy_host::train::report_markdown(&task_path, &task, &plan, &report);
     (report.curve.last().expect("a curve").0, text)
 }
 
@@ -107,6 +107,11 @@ fn the_first_network_learns_from_reused_greedy_episodes_too() {
     let (steps_both, report_both) = retrain(&both, &temp_dir("out-both"));
     assert_eq!(steps_random, f64::from(INITIAL_STEPS + FINAL_STEPS));
     assert_eq!(steps_both, f64::from(2 * INITIAL_STEPS + FINAL_STEPS));
+    // The report names the encoder noise trained with.
+    assert!(
+        report_random.contains(", encoder sigma 1.0 deg."),
+        "{report_random}"
+    );
     // The report says what the first network learned from.
     assert!(
         report_random.contains("| greedy episodes (ε = 0.1) | 0 in 0 round(s) |"),

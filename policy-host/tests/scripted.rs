@@ -194,7 +194,7 @@ fn scripted_episodes_join_the_first_data_set_of_a_training_run() {
         let targets: Vec<u32> = episode.actions.iter().map(|a| a % 10).collect();
         assert_eq!(targets, [7, 7, 1, 7, 7, 1][..targets.len()], "{targets:?}");
     }
-    let text = report_markdown(&path, &plan, &report);
+    let text = report_markdown(&path, &task, &plan, &report);
     assert!(
         text.contains("| random episodes | 1 |")
             && text.contains("| 2 of `probe +y edge:2,insert:1` |")

@@ -9,12 +9,13 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: TrainCli) -> Result<(), String> {
-    let task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
+    let mut task = model::Task::load(&cli.task).map_err(|e| e.to_string())?;
+    task.encoder.sigma_deg *= cli.encoder_sigma_scale;
     let mut plan = cli.plan;
     plan.name = cli.name.unwrap_or_else(|| task.name.clone());
     let (_, report) =
         policy_host::train::train(&task, &plan, &cli.out).map_err(|e| e.to_string())?;
-    let text = policy_host::train::report_markdown(&cli.task, &plan, &report);
+    let text = policy_host::train::report_markdown(&cli.task, &task, &plan, &report);
     let path = cli.out.join(format!("{}.training.md", plan.name));
     std::fs::write(&path, &text).map_err(|e| format!("{}: {e}", path.display()))?;
     println!("{text}");

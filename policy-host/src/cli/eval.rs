@@ -158,10 +158,7 @@ impl EvalCli {
             trace_particles: flags.text("--particle-trace").is_some(),
         };
         checked_estimator(plan.estimator_config())?;
-        let encoder_sigma_scale: f64 = flags.get("--encoder-sigma-scale", 1.0)?;
-        if !(encoder_sigma_scale.is_finite() && encoder_sigma_scale > 0.0) {
-            return Err("--encoder-sigma-scale must be a positive number".into());
-        }
+        let encoder_sigma_scale = flags.encoder_sigma_scale()?;
         if plan.episodes == 0
             || plan.particles < 2
             || plan.threads == 0

@@ -116,6 +116,18 @@ impl Flags {
         }
     }
 
+    /// `--encoder-sigma-scale`: the factor on the task's encoder sigma (the filter's and the
+    /// simulated encoders'), 1 if absent; it must be finite and positive.
+    pub fn encoder_sigma_scale(&self) -> Result<f64, String> {
+        let scale: f64 = self.get("--encoder-sigma-scale", 1.0)?;
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(format!(
+                "--encoder-sigma-scale: {scale} is not a finite number above 0"
+            ));
+        }
+        Ok(scale)
+    }
+
     /// What the estimator changes of its defaults: `--filter-substeps`, `--roughening`,
     /// `--roughening-shrinks`, `--roughening-contact-wait`, `--inconsistency-rise`. Their ranges
     /// are the estimator's: see [`checked_estimator`].

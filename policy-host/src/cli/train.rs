@@ -57,6 +57,8 @@ options:
                              turns the check off [the estimator's]
   --threads N                rollout worker threads [2]
   --seed N                   seed of everything [1]
+  --encoder-sigma-scale X    multiply the task's encoder sigma, the filter's and the simulated
+                             encoders' (2 for the paper's 2 sigma_nom), as proprio-eval's [1]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
                              the task's encoder sigma [the task's encoder sigma]
   --learning-rate X          Adam's learning rate [1e-4]
@@ -87,6 +89,8 @@ pub struct TrainCli {
     pub out: PathBuf,
     /// The policy name, if not the task's.
     pub name: Option<String>,
+    /// Scale of the task's encoder sigma.
+    pub encoder_sigma_scale: f64,
     /// Everything else, with the name still to be filled in.
     pub plan: TrainingPlan,
 }
@@ -130,6 +134,7 @@ impl TrainCli {
                 "--learning-rate",
                 "--l2",
                 "--reuse",
+                "--encoder-sigma-scale",
                 "--measurement-sigma-deg",
                 "--failure-penalty",
                 "--timeout-is-failure",
@@ -209,6 +214,7 @@ impl TrainCli {
             task: flags.required_path("--task")?,
             out: flags.required_path("--out")?,
             name: flags.text("--name").map(str::to_string),
+            encoder_sigma_scale: flags.encoder_sigma_scale()?,
             plan,
         })
     }
