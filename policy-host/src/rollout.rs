@@ -90,6 +90,7 @@ pub fn run_episodes_with(
     label: &str,
     on_episode: &mut dyn FnMut(&Episode) -> Result<(), String>,
 ) -> Result<Vec<Episode>, EpisodeError> {
+    refuse_unloadable_policy(chooser)?;
     let threads = threads.clamp(1, seeds.len().max(1));
     let stop = AtomicBool::new(false);
     let (sender, receiver) = mpsc::channel::<(usize, Episode)>();
@@ -149,6 +150,16 @@ pub fn run_episodes_with(
     }
     all.sort_by_key(|(i, _)| *i);
     Ok(all.into_iter().map(|(_, e)| e).collect())
+}
+
+/// Loads a policy chooser's file once before any worker starts, so that a missing, corrupt or
+/// mismatched model is the run's only output, not an error after an empty progress bar. Each
+/// worker loads its own copy afterwards.
+fn refuse_unloadable_policy(chooser: ChooserSpec) -> Result<(), EpisodeError> {
+    if let ChooserSpec::Policy { path, metadata, .. } = chooser {
+        Policy::load(path, metadata)?;
+    }
+    Ok(())
 }
 
 fn work(
