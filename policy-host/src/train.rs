@@ -833,7 +833,6 @@ fn plot_curve(
     chart.save(&path).map_err(|e| write_error(&path, e))
 }
 
-/// Where reused rollouts came from, for the report: their wall time is not in this run's.
 /// The encoder noise the run had: the filter's sigma, and the simulated encoders' if it differs.
 fn encoder_sigma_note(task: &Task, plan: &TrainingPlan) -> String {
     let assumed_deg = task.encoder.sigma_deg;
@@ -856,6 +855,7 @@ fn script_setting(plan: &TrainingPlan, report: &TrainingReport) -> String {
     }
 }
 
+/// Where reused rollouts came from, for the report: their wall time is not in this run's.
 fn reuse_note(plan: &TrainingPlan, report: &TrainingReport) -> String {
     let Some(dir) = &plan.reuse else {
         return String::new();
