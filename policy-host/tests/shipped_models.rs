@@ -25,7 +25,10 @@ fn every_shipped_belief_policy_loads_for_its_task() {
         if path.extension().is_none_or(|e| e != "onnx") || name.ends_with("-mle") {
             continue;
         }
-        let task = Task::load(&repo(&format!("assets/tasks/{name}.toml")))
+        // A variant trained under other conditions is NAME.CONDITION.onnx (the cube network
+        // for 2σ_nom: cube-on-table.2sigma.onnx), for the task file NAME.toml.
+        let task_name = name.split('.').next().unwrap_or(name);
+        let task = Task::load(&repo(&format!("assets/tasks/{task_name}.toml")))
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         load_for_task(&path, &task).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         loaded.push(name.to_string());
@@ -33,7 +36,12 @@ fn every_shipped_belief_policy_loads_for_its_task() {
     loaded.sort();
     assert_eq!(
         loaded,
-        ["cube-on-table", "peg-in-hole", "peg-in-hole-guarded"],
+        [
+            "cube-on-table",
+            "cube-on-table.2sigma",
+            "peg-in-hole",
+            "peg-in-hole-guarded"
+        ],
         "the shipped belief policies"
     );
 }
