@@ -16,8 +16,10 @@ pub fn task_path(name: &str) -> PathBuf {
     repo_root().join("assets/tasks").join(name)
 }
 
-/// A process binary of the workspace, built by the same `cargo test` run: it sits in the
-/// profile folder, one level above the test executable's `deps` folder.
+/// A process binary of the workspace, built by the same `cargo test --workspace` run: it sits in
+/// the profile folder, one level above the test executable's `deps` folder. `cargo test -p
+/// system-tests` alone does not build it, and finds whatever an earlier build left there: after
+/// changing a process, run `cargo build --workspace` (or the whole suite) first.
 pub fn binary(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("the test knows its own path");
     let profile_dir = exe
