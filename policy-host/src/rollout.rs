@@ -91,6 +91,10 @@ pub fn run_episodes_with(
     on_episode: &mut dyn FnMut(&Episode) -> Result<(), String>,
 ) -> Result<Vec<Episode>, EpisodeError> {
     refuse_unloadable_policy(chooser)?;
+    if seeds.is_empty() {
+        // No progress line either: "0/1" of a stage that has no episodes reads as a stall.
+        return Ok(Vec::new());
+    }
     let threads = threads.clamp(1, seeds.len().max(1));
     let stop = AtomicBool::new(false);
     let (sender, receiver) = mpsc::channel::<(usize, Episode)>();
