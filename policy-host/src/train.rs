@@ -16,6 +16,7 @@
 //! The output folder receives the rollouts, the ONNX model with its golden file, the training
 //! curve as a PNG and a Markdown report of the settings, times and losses.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -82,11 +83,13 @@ pub struct TrainingPlan {
     pub dqn: DqnSettings,
     /// What failures cost (a failure must not look like a cheap end).
     pub costs: Costs,
-    /// Start from the rollouts an earlier run saved in this folder: its `random.episodes`
-    /// replace the random stage, its `greedy.episodes` (if any) join the greedy data, and the
-    /// greedy rounds add `greedy_episodes` more (none to only retrain). With a script its
-    /// `scripted.episodes` replace the scripted stage.
-    pub reuse: Option<PathBuf>,
+    /// Start from the rollouts earlier runs saved in these folders (none: run every stage):
+    /// their `random.episodes` replace the random stage, their `greedy.episodes` (where there
+    /// are any) join the greedy data, and the greedy rounds add `greedy_episodes` more (none
+    /// to only retrain). With a script their `scripted.episodes` replace the scripted stage.
+    /// Each stage joins the folders' episodes in the order of the folders; an episode seed
+    /// that two of them hold is refused, since it would count one episode twice.
+    pub reuse: Vec<PathBuf>,
     /// A hand-written sequence (`crate::episode::script`) and how many of its episodes join
     /// the random ones in the first data set: demonstrations of a way of probing, from which an
     /// off-policy learner can take the values of actions that random switching rarely carries
@@ -164,6 +167,23 @@ pub enum TrainingError {
     /// The policy to start from cannot be used.
     #[error("the policy to start from: {0}")]
     StartFrom(#[from] PolicyError),
+    /// Two reused folders hold the same episode (runs with the same seed share their seeds).
+    #[error(
+        "episode seed {seed} is in the {stage} episodes of both {} and {}: \
+         reusing it twice would count that episode twice",
+        first.display(),
+        second.display()
+    )]
+    DuplicateEpisode {
+        /// The episode's seed.
+        seed: u64,
+        /// The stage (`random`, `greedy`, `scripted`).
+        stage: &'static str,
+        /// The folder read first.
+        first: PathBuf,
+        /// The folder that has it again.
+        second: PathBuf,
+    },
     /// Training diverged.
     #[error("training diverged after {steps} steps: {what}")]
     Diverged {
@@ -205,7 +225,7 @@ pub fn train(
     let (random, scripted) = run.random_stage()?;
     let mut greedy = run.reused_greedy()?;
     run.first_fit_on_reused(&random, &greedy)?;
-    let reused_random = if plan.reuse.is_some() {
+    let reused_random = if !plan.reuse.is_empty() {
         random.len() - scripted.map_or(0, |s| s.episodes)
     } else {
         0
@@ -364,14 +384,15 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// The greedy episodes of the reused folder, if it has any.
+    /// The greedy episodes of the reused folders that have any.
     fn reused_greedy(&self) -> Result<Vec<Episode>, TrainingError> {
-        match &self.plan.reuse {
-            Some(dir) if dir.join(Stage::GREEDY.file()).exists() => {
-                load(dir, Stage::GREEDY.name, self.shape.0, self.shape.1)
-            }
-            _ => Ok(Vec::new()),
-        }
+        let dirs: Vec<&PathBuf> = self
+            .plan
+            .reuse
+            .iter()
+            .filter(|dir| dir.join(Stage::GREEDY.file()).exists())
+            .collect();
+        load_joined(&dirs, Stage::GREEDY.name, self.shape)
     }
 
     /// Step 2, in the plan's rounds: greedy episodes into `greedy`, then training on all so
@@ -684,7 +705,7 @@ impl Stage {
     };
 }
 
-/// The episodes of `stage`: loaded from the plan's `reuse` folder, or run with `spec`; saved
+/// The episodes of `stage`: loaded from the plan's `reuse` folders, or run with `spec`; saved
 /// into `out` either way. `shape` is (features, controllers).
 fn stage_rollouts(
     task: &Task,
@@ -694,15 +715,40 @@ fn stage_rollouts(
     spec: ChooserSpec,
     shape: (usize, usize),
 ) -> Result<Vec<Episode>, TrainingError> {
-    let episodes = match &plan.reuse {
-        Some(dir) => load(dir, stage.name, shape.0, shape.1)?,
-        None => {
-            let seeds = training_seeds(plan.seed, stage.seed_stream, (stage.count)(plan));
-            run_episodes(task, &plan.runner, &seeds, spec, plan.threads, stage.label)?
-        }
+    let episodes = if plan.reuse.is_empty() {
+        let seeds = training_seeds(plan.seed, stage.seed_stream, (stage.count)(plan));
+        run_episodes(task, &plan.runner, &seeds, spec, plan.threads, stage.label)?
+    } else {
+        let dirs: Vec<&PathBuf> = plan.reuse.iter().collect();
+        load_joined(&dirs, stage.name, shape)?
     };
     save(out, stage.name, shape.0, shape.1, &episodes)?;
     Ok(episodes)
+}
+
+/// The rollouts of `stage` saved in each of `dirs`, joined in their order; refuses an episode
+/// seed that two folders hold. `shape` is (features, controllers).
+fn load_joined(
+    dirs: &[&PathBuf],
+    stage: &'static str,
+    shape: (usize, usize),
+) -> Result<Vec<Episode>, TrainingError> {
+    let mut joined = Vec::new();
+    let mut seen: HashMap<u64, &PathBuf> = HashMap::new();
+    for &dir in dirs {
+        for episode in load(dir, stage, shape.0, shape.1)? {
+            if let Some(first) = seen.insert(episode.seed, dir) {
+                return Err(TrainingError::DuplicateEpisode {
+                    seed: episode.seed,
+                    stage,
+                    first: first.clone(),
+                    second: dir.clone(),
+                });
+            }
+            joined.push(episode);
+        }
+    }
+    Ok(joined)
 }
 
 /// The rollouts of `stage` saved in `dir`, which must have the shapes of this task.
@@ -857,17 +903,22 @@ fn script_setting(plan: &TrainingPlan, report: &TrainingReport) -> String {
 
 /// Where reused rollouts came from, for the report: their wall time is not in this run's.
 fn reuse_note(plan: &TrainingPlan, report: &TrainingReport) -> String {
-    let Some(dir) = &plan.reuse else {
+    if plan.reuse.is_empty() {
         return String::new();
-    };
+    }
+    let dirs: Vec<String> = plan
+        .reuse
+        .iter()
+        .map(|dir| format!("`{}`", dir.display()))
+        .collect();
     let (random, greedy) = report.reused;
     let scripted = report
         .scripted
         .map_or(String::new(), |s| format!(", {} scripted", s.episodes));
     format!(
-        " Reused from `{}`: {random} random{scripted} and {greedy} greedy episodes, whose \
-         rollout time is that run's, not in the table below.",
-        dir.display()
+        " Reused from {}: {random} random{scripted} and {greedy} greedy episodes, whose \
+         rollout time is not in the table below.",
+        dirs.join(", ")
     )
 }
 

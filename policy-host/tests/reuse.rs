@@ -1,5 +1,6 @@
 //! `proprio-train --reuse`: a run started from saved rollouts trains its first network on the
-//! reused greedy episodes as well as the random ones, and exports a model that loads.
+//! reused greedy episodes as well as the random ones, and exports a model that loads; several
+//! folders join their rollouts, and an episode two of them hold is refused.
 
 use std::path::{Path, PathBuf};
 
@@ -67,32 +68,45 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// Retrains (no new episodes) from `reuse`; returns the gradient steps taken and the report.
-fn retrain(reuse: &Path, out: &Path) -> (f64, String) {
-    let initial = INITIAL_STEPS.to_string();
-    let final_steps = FINAL_STEPS.to_string();
-    let (task_path, plan) = common::training_plan(
-        &[
-            "--task",
-            task_file().to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--reuse",
-            reuse.to_str().unwrap(),
-            "--greedy-episodes",
-            "0",
-            "--initial-steps",
-            &initial,
-            "--final-steps",
-            &final_steps,
-        ],
-        "reused",
-    );
-    let task = model::Task::load(&task_path).unwrap();
+/// Retrains (no new episodes) from the folders `reuse`; returns the gradient steps taken and
+/// the report.
+fn retrain(reuse: &[&Path], out: &Path) -> (f64, String) {
+    let (task_path, task, plan) = retraining(reuse, out);
     let (_, report) = train(&task, &plan, out).unwrap();
     assert!(report.model.exists(), "{}", report.model.display());
     let text = policy_host::train::report_markdown(&task_path, &task, &plan, &report);
     (report.curve.last().expect("a curve").0, text)
+}
+
+/// The task and the plan of a retraining from `reuse` into `out`, as the command line gives
+/// them.
+fn retraining(
+    reuse: &[&Path],
+    out: &Path,
+) -> (PathBuf, model::Task, policy_host::train::TrainingPlan) {
+    let initial = INITIAL_STEPS.to_string();
+    let final_steps = FINAL_STEPS.to_string();
+    let task = task_file();
+    let mut args = vec![
+        "--task",
+        task.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    for dir in reuse {
+        args.extend(["--reuse", dir.to_str().unwrap()]);
+    }
+    args.extend([
+        "--greedy-episodes",
+        "0",
+        "--initial-steps",
+        &initial,
+        "--final-steps",
+        &final_steps,
+    ]);
+    let (task_path, plan) = common::training_plan(&args, "reused");
+    let task = model::Task::load(&task_path).unwrap();
+    (task_path, task, plan)
 }
 
 #[test]
@@ -103,8 +117,8 @@ fn the_first_network_learns_from_reused_greedy_episodes_too() {
     save(&both, "random", 1);
     save(&both, "greedy", 2);
 
-    let (steps_random, report_random) = retrain(&only_random, &temp_dir("out-random"));
-    let (steps_both, report_both) = retrain(&both, &temp_dir("out-both"));
+    let (steps_random, report_random) = retrain(&[&only_random], &temp_dir("out-random"));
+    let (steps_both, report_both) = retrain(&[&both], &temp_dir("out-both"));
     assert_eq!(steps_random, f64::from(INITIAL_STEPS + FINAL_STEPS));
     assert_eq!(steps_both, f64::from(2 * INITIAL_STEPS + FINAL_STEPS));
     // The report names the encoder noise trained with.
@@ -129,6 +143,50 @@ fn the_first_network_learns_from_reused_greedy_episodes_too() {
         assert!(!report.contains("success by round"), "{report}");
     }
     for dir in ["random", "both", "out-random", "out-both"] {
+        let _ = std::fs::remove_dir_all(temp_dir(dir));
+    }
+}
+
+#[test]
+fn several_folders_join_their_rollouts_in_order_and_refuse_an_episode_held_twice() {
+    let first = temp_dir("join-first");
+    save(&first, "random", 3);
+    save(&first, "greedy", 4);
+    let second = temp_dir("join-second");
+    save(&second, "random", 5);
+    let out = temp_dir("join-out");
+
+    let (steps, report) = retrain(&[&first, &second], &out);
+    // The first folder's greedy episodes are reused, so the first network trains twice.
+    assert_eq!(steps, f64::from(2 * INITIAL_STEPS + FINAL_STEPS));
+    assert!(
+        report.contains(&format!(
+            "Reused from `{}`, `{}`: 24 random and 12 greedy episodes",
+            first.display(),
+            second.display()
+        )),
+        "{report}"
+    );
+    // The run saves what it trained on: the first folder's random episodes, then the second's.
+    let saved = Rollouts::load(&out.join("random.episodes")).unwrap();
+    let seeds: Vec<u64> = saved.episodes.iter().map(|e| e.seed).collect();
+    let expected: Vec<u64> = (episodes(12, 3).iter().chain(&episodes(12, 5)))
+        .map(|e| e.seed)
+        .collect();
+    assert_eq!(seeds, expected);
+
+    // The same folder twice would count every episode twice.
+    let (_, task, plan) = retraining(&[&first, &first], &temp_dir("join-twice"));
+    let message = match train(&task, &plan, &temp_dir("join-twice")) {
+        Ok(_) => panic!("a folder reused twice was accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        message.contains(&format!("episode seed {} is in the random episodes", 3000))
+            && message.contains("twice"),
+        "{message}"
+    );
+    for dir in ["join-first", "join-second", "join-out", "join-twice"] {
         let _ = std::fs::remove_dir_all(temp_dir(dir));
     }
 }

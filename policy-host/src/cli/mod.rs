@@ -74,6 +74,15 @@ impl Flags {
             .map(|(_, v)| v.as_str())
     }
 
+    /// Every value given for `flag`, in the order given (for a flag that may repeat).
+    pub fn all(&self, flag: &str) -> Vec<&str> {
+        self.pairs
+            .iter()
+            .filter(|(f, _)| f == flag)
+            .map(|(_, v)| v.as_str())
+            .collect()
+    }
+
     /// The value of `flag` parsed as `T`, or `default` if it is absent.
     pub fn get<T: FromStr>(&self, flag: &str, default: T) -> Result<T, String> {
         Ok(self.optional(flag)?.unwrap_or(default))

@@ -75,7 +75,9 @@ options:
                              one action carried through; false is one-step Q-learning [false]
   --reuse DIR                start from the rollouts a run saved in DIR: its random episodes
                              replace the random stage, its greedy episodes join the greedy
-                             data, the rounds add --greedy-episodes more (0: only retrain)
+                             data, the rounds add --greedy-episodes more (0: only retrain);
+                             repeat it to join several runs' rollouts, in the order given
+                             (an episode seed in two of them is refused)
   --start-from FILE          train onward from this policy's network (NAME.onnx with its
                              golden file, for the same task and observability) instead of a
                              fresh one; with --random-episodes 0 --initial-steps 0 the first
@@ -195,7 +197,11 @@ impl TrainCli {
                 gamma: dqn.gamma,
                 bootstrap_at_switch: flags.get("--bootstrap-at-switch", false)?,
             },
-            reuse: flags.optional("--reuse")?,
+            reuse: flags
+                .all("--reuse")
+                .into_iter()
+                .map(PathBuf::from)
+                .collect(),
             script: script(&flags)?,
             start_from: flags.optional("--start-from")?,
         };
