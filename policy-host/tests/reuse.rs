@@ -170,7 +170,9 @@ fn several_folders_join_their_rollouts_in_order_and_refuse_an_episode_held_twice
     // The run saves what it trained on: the first folder's random episodes, then the second's.
     let saved = Rollouts::load(&out.join("random.episodes")).unwrap();
     let seeds: Vec<u64> = saved.episodes.iter().map(|e| e.seed).collect();
-    let expected: Vec<u64> = (episodes(12, 3).iter().chain(&episodes(12, 5)))
+    let expected: Vec<u64> = episodes(12, 3)
+        .iter()
+        .chain(&episodes(12, 5))
         .map(|e| e.seed)
         .collect();
     assert_eq!(seeds, expected);
@@ -181,9 +183,10 @@ fn several_folders_join_their_rollouts_in_order_and_refuse_an_episode_held_twice
         Ok(_) => panic!("a folder reused twice was accepted"),
         Err(e) => e.to_string(),
     };
+    // It names the episode, the stage and the folder.
     assert!(
-        message.contains(&format!("episode seed {} is in the random episodes", 3000))
-            && message.contains("twice"),
+        message.contains("episode seed 3000 is in the random episodes of both")
+            && message.contains(&first.display().to_string()),
         "{message}"
     );
     for dir in ["join-first", "join-second", "join-out", "join-twice"] {
