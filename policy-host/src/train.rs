@@ -386,13 +386,12 @@ impl<'a> Run<'a> {
 
     /// The greedy episodes of the reused folders that have any.
     fn reused_greedy(&self) -> Result<Vec<Episode>, TrainingError> {
-        let dirs: Vec<&PathBuf> = self
+        let dirs = self
             .plan
             .reuse
             .iter()
-            .filter(|dir| dir.join(Stage::GREEDY.file()).exists())
-            .collect();
-        load_joined(&dirs, Stage::GREEDY.name, self.shape)
+            .filter(|dir| dir.join(Stage::GREEDY.file()).exists());
+        load_joined(dirs, Stage::GREEDY.name, self.shape)
     }
 
     /// Step 2, in the plan's rounds: greedy episodes into `greedy`, then training on all so
@@ -719,8 +718,7 @@ fn stage_rollouts(
         let seeds = training_seeds(plan.seed, stage.seed_stream, (stage.count)(plan));
         run_episodes(task, &plan.runner, &seeds, spec, plan.threads, stage.label)?
     } else {
-        let dirs: Vec<&PathBuf> = plan.reuse.iter().collect();
-        load_joined(&dirs, stage.name, shape)?
+        load_joined(&plan.reuse, stage.name, shape)?
     };
     save(out, stage.name, shape.0, shape.1, &episodes)?;
     Ok(episodes)
@@ -728,14 +726,14 @@ fn stage_rollouts(
 
 /// The rollouts of `stage` saved in each of `dirs`, joined in their order; refuses an episode
 /// seed that two folders hold. `shape` is (features, controllers).
-fn load_joined(
-    dirs: &[&PathBuf],
+fn load_joined<'a>(
+    dirs: impl IntoIterator<Item = &'a PathBuf>,
     stage: &'static str,
     shape: (usize, usize),
 ) -> Result<Vec<Episode>, TrainingError> {
     let mut joined = Vec::new();
     let mut seen: HashMap<u64, &PathBuf> = HashMap::new();
-    for &dir in dirs {
+    for dir in dirs {
         for episode in load(dir, stage, shape.0, shape.1)? {
             if let Some(first) = seen.insert(episode.seed, dir) {
                 return Err(TrainingError::DuplicateEpisode {
