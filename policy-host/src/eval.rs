@@ -12,7 +12,7 @@ use model::task::Task;
 
 use crate::episode::script::{ResolvedScript, Script};
 use crate::episode::{
-    Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings,
+    Episode, EpisodeError, EpisodeRunner, Observability, Outcome, RunnerSettings, TruthModel,
 };
 use crate::onnx::PolicyMetadata;
 use crate::rollout::{ChooserSpec, run_episodes_with};
@@ -136,6 +136,8 @@ pub struct EvalPlan {
     pub switch_margin: f32,
     /// The simulated encoders' noise (deg), if not the task's encoder sigma.
     pub measurement_sigma_deg: Option<f64>,
+    /// How the simulated world departs from the task file (the filter keeps the file's).
+    pub truth: TruthModel,
     /// What the estimator changes of its defaults.
     pub filter: FilterOverrides,
     /// Record every particle at every decision in the episodes' traces.
@@ -216,6 +218,7 @@ pub fn evaluate_with(
         estimator: plan.estimator_config(),
         rt: rt_loop::config::RtConfig::default(),
         measurement_sigma_rad: plan.measurement_sigma_deg.map(f64::to_radians),
+        truth: plan.truth,
         trace_particles: plan.trace_particles,
     };
     let runner = EpisodeRunner::new(task, settings.clone())?;

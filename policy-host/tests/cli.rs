@@ -97,6 +97,31 @@ fn an_evaluation_needs_something_to_evaluate() {
 }
 
 #[test]
+fn a_model_error_in_the_simulated_truth_is_a_positive_scale() {
+    let nominal = EvalCli::parse(&args(&["--task", "t"])).unwrap();
+    assert!(nominal.plan.truth.is_nominal());
+    let rough = EvalCli::parse(&args(&[
+        "--task",
+        "t",
+        "--truth-friction-scale",
+        "1.5",
+        "--truth-mass-scale",
+        "0.5",
+    ]))
+    .unwrap();
+    assert_eq!(rough.plan.truth.friction_scale, 1.5);
+    assert_eq!(rough.plan.truth.object_mass_scale, 0.5);
+    for flag in ["--truth-friction-scale", "--truth-mass-scale"] {
+        for bad in ["0", "-2", "nan", "inf", "rough"] {
+            let e = EvalCli::parse(&args(&["--task", "t", flag, bad]))
+                .err()
+                .unwrap();
+            assert!(e.starts_with(flag), "{flag} {bad}: {e}");
+        }
+    }
+}
+
+#[test]
 fn a_particle_trace_turns_the_particles_recording_on() {
     let plain = EvalCli::parse(&args(&["--task", "t", "--trace", "d.csv"])).unwrap();
     assert!(!plain.plan.trace_particles && plain.particle_trace.is_none());

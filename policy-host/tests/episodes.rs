@@ -6,7 +6,7 @@ use model::task::{ObjectDimension, Task};
 use policy_host::episode::chooser::RandomChooser;
 use policy_host::episode::goal::marginal_entropy_bound;
 use policy_host::episode::{
-    Chooser, Decision, EpisodeRunner, Observability, Outcome, RunnerSettings,
+    Chooser, Decision, EpisodeRunner, Observability, Outcome, RunnerSettings, TruthModel,
 };
 use policy_host::features::{FeatureLayout, POSITION_SCALE_M};
 use policy_host::policy::PolicyError;
@@ -31,6 +31,7 @@ fn settings(observability: Observability, particles: usize) -> RunnerSettings {
         },
         rt: rt_loop::config::RtConfig::default(),
         measurement_sigma_rad: None,
+        truth: TruthModel::NOMINAL,
         trace_particles: false,
     }
 }
@@ -515,4 +516,26 @@ fn the_particle_trace_holds_every_particle_with_weights_that_sum_to_one() {
         plain.trace.last().unwrap().object_true,
         episode.trace.last().unwrap().object_true
     );
+}
+
+#[test]
+fn a_truth_heavier_and_rougher_than_the_task_file_resists_the_same_push() {
+    // The straight script that drags the part off its leash in the task file's world, run in
+    // a world whose part weighs three times as much and grips twice as hard (the filter and
+    // the controllers keep the file's model): the part does not budge, and pressing on it
+    // trips the load limit.
+    let peg = task("peg-in-hole.toml");
+    let push = |truth| {
+        let mut s = settings(Observability::Full, 1);
+        s.truth = truth;
+        let mut runner = EpisodeRunner::new(&peg, s).unwrap();
+        runner
+            .run(1, &mut Script(SIDE_TO_SIDE.to_vec(), 0))
+            .unwrap()
+    };
+    let nominal = push(TruthModel::NOMINAL);
+    assert_eq!(nominal.outcome, Outcome::ObjectLost);
+    let heavy = push(TruthModel::new(2.0, 3.0).unwrap());
+    assert_eq!(heavy.outcome, Outcome::LoadLimit, "{heavy:?}");
+    assert!(pushed_m(&heavy) < 0.001, "pushed {} m", pushed_m(&heavy));
 }

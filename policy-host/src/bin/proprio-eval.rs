@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use policy_host::cli::eval::EvalCli;
 use policy_host::episode::Episode;
-use policy_host::eval::{TableContext, evaluate_with, markdown};
+use policy_host::eval::{EvalPlan, TableContext, evaluate_with, markdown};
 use policy_host::trace_csv::{Columns, ParticleTraceFile, TraceFile};
 
 fn main() -> ExitCode {
@@ -33,13 +33,7 @@ fn run(cli: EvalCli) -> Result<(), String> {
         task_file: &cli.task,
         task: &task,
         plan: &cli.plan,
-        condition: match cli.plan.measurement_sigma_deg {
-            None => format!("encoder sigma {:.1} deg", task.encoder.sigma_deg),
-            Some(measured) => format!(
-                "encoder sigma {:.1} deg assumed by the filter, {measured} deg simulated",
-                task.encoder.sigma_deg
-            ),
-        },
+        condition: condition(&task, &cli.plan),
     };
     let mut results = Vec::new();
     let mut table = String::new();
@@ -64,4 +58,21 @@ fn run(cli: EvalCli) -> Result<(), String> {
     }
     println!("{table}");
     Ok(())
+}
+
+/// The table's line on what the filter assumes and what is simulated.
+fn condition(task: &model::Task, plan: &EvalPlan) -> String {
+    let sigma_deg = task.encoder.sigma_deg;
+    let mut condition = match plan.measurement_sigma_deg {
+        None => format!("encoder sigma {sigma_deg:.1} deg"),
+        Some(measured) => {
+            format!(
+                "encoder sigma {sigma_deg:.1} deg assumed by the filter, {measured} deg simulated"
+            )
+        }
+    };
+    if !plan.truth.is_nominal() {
+        condition = format!("{condition}; {}", plan.truth.describe());
+    }
+    condition
 }

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use super::{Flags, checked_estimator};
+use crate::episode::TruthModel;
 use crate::eval::{EvalPlan, Method};
 
 /// Command-line help.
@@ -47,6 +48,10 @@ options:
   --threads N                worker threads [2]
   --measurement-sigma-deg X  noise of the simulated encoders (deg); the filter still assumes
                              the task's encoder sigma [the task's encoder sigma]
+  --truth-friction-scale X   multiply every friction coefficient of the simulated world (the
+                             robot's, the fixtures', the object's), while the filter and the
+                             controllers keep the task file's: a model error [1]
+  --truth-mass-scale X       multiply the simulated object's mass likewise [1]
   --seed N                   seed of the random method and of the policies' exploration [1]
   --epsilon X                the policies' exploration: a random controller with probability
                              X at each decision; 0 is greedy [0]
@@ -111,6 +116,8 @@ impl EvalCli {
                 "--trace",
                 "--particle-trace",
                 "--measurement-sigma-deg",
+                "--truth-friction-scale",
+                "--truth-mass-scale",
                 "--filter-substeps",
                 "--roughening",
                 "--roughening-shrinks",
@@ -154,6 +161,11 @@ impl EvalCli {
             exploration_hold: flags.get("--exploration-hold", 1)?,
             switch_margin: flags.switch_margin()?,
             measurement_sigma_deg: flags.optional_sigma_deg("--measurement-sigma-deg")?,
+            truth: TruthModel::new(
+                flags.get("--truth-friction-scale", 1.0)?,
+                flags.get("--truth-mass-scale", 1.0)?,
+            )
+            .map_err(|e| e.to_string())?,
             filter: flags.filter_overrides()?,
             trace_particles: flags.text("--particle-trace").is_some(),
         };

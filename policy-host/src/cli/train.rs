@@ -186,6 +186,7 @@ impl TrainCli {
                 measurement_sigma_rad: flags
                     .optional_sigma_deg("--measurement-sigma-deg")?
                     .map(f64::to_radians),
+                truth: crate::episode::TruthModel::NOMINAL,
                 trace_particles: false,
             },
             threads: flags.get("--threads", 2)?,

@@ -28,10 +28,12 @@ pub mod goal;
 mod observe;
 pub mod script;
 pub mod trace;
+pub mod truth;
 
 pub use chooser::{Chooser, Decision};
 pub use observe::{FilterFit, Observability};
 pub use trace::{DecisionTrace, ParticleTrace};
+pub use truth::TruthModel;
 
 /// Settings of the runner beyond the task.
 #[derive(Clone, Debug)]
@@ -46,6 +48,8 @@ pub struct RunnerSettings {
     /// sigma, the same the filter assumes in its likelihood. The paper's σ_nom is the filter's
     /// assumption; real encoders are far more precise.
     pub measurement_sigma_rad: Option<f64>,
+    /// How the simulated world departs from the task file the filter and the controllers use.
+    pub truth: TruthModel,
     /// Record every particle at every decision in the traces (`DecisionTrace::particles`):
     /// for following the filter through one episode; it costs memory in long runs.
     pub trace_particles: bool,
@@ -155,7 +159,7 @@ impl EpisodeRunner {
             .components(settings.estimator.components);
         Ok(Self {
             layout: FeatureLayout::of(task, robot.dof(), components),
-            world: World::with_robot(task, robot.clone()),
+            world: World::with_robot(&settings.truth.world_task(task), robot.clone()),
             cycle: rt_loop::setup::build_cycle(task, &settings.rt)?,
             task: task.clone(),
             goal,

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use policy_host::cli::train::TrainCli;
+use policy_host::episode::TruthModel;
 use policy_host::eval::{EvalPlan, FilterOverrides};
 use policy_host::train::TrainingPlan;
 
@@ -21,6 +22,7 @@ pub fn small_plan(episodes: usize, threads: usize) -> EvalPlan {
         exploration_hold: 1,
         switch_margin: 0.0,
         measurement_sigma_deg: None,
+        truth: TruthModel::NOMINAL,
         filter: FilterOverrides::default(),
         trace_particles: false,
     }
