@@ -539,3 +539,30 @@ fn a_truth_heavier_and_rougher_than_the_task_file_resists_the_same_push() {
     assert_eq!(heavy.outcome, Outcome::LoadLimit, "{heavy:?}");
     assert!(pushed_m(&heavy) < 0.001, "pushed {} m", pushed_m(&heavy));
 }
+
+#[test]
+fn in_a_world_twice_as_rough_as_the_task_file_the_search_misses_holes_it_finds_there() {
+    // Full observability, the insert target off the hole by 1 cm in x and y, and by 1 cm
+    // turned by the search's full 0.12 rad: in the task file's world the search finds both
+    // (the test above). With every friction coefficient doubled in the world alone, the
+    // controllers and the pose left as they were, the spiral under its light press no longer
+    // brings the peg in before the timeout: a truth rougher than the file is what costs the
+    // closed loop most (decision 0025).
+    for (dx, dy, yaw) in [(0.01, 0.01, 0.0), (-0.01, 0.004, -0.12)] {
+        for (truth, expected) in [
+            (TruthModel::NOMINAL, Outcome::Success),
+            (TruthModel::new(2.0, 1.0).unwrap(), Outcome::Timeout),
+        ] {
+            let task = guarded_with_insert_off(dx, dy, yaw, true);
+            let mut s = settings(Observability::Full, 1);
+            s.truth = truth;
+            let mut runner = EpisodeRunner::new(&task, s).unwrap();
+            let episode = runner.run(1, &mut Script(vec![0, 0, 0, 1], 0)).unwrap();
+            assert_eq!(
+                episode.outcome, expected,
+                "insert off by ({dx}, {dy}) m, {yaw} rad, friction × {}",
+                truth.friction_scale
+            );
+        }
+    }
+}
