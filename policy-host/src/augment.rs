@@ -100,6 +100,7 @@ mod tests {
             starved_steps: 0,
             fallback_cycles: 0,
             trace: Vec::new(),
+            truth_distance_sigma: Vec::new(),
         }
     }
 

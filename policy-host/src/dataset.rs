@@ -3,15 +3,19 @@
 //! # File format (`.episodes`, little-endian)
 //!
 //! ```text
-//! magic  b"PRPEPIS1"                      8 bytes
+//! magic  b"PRPEPIS2"                      8 bytes
 //! feature_len u32, n_controllers u32
 //! then per episode:
 //!   seed u64, outcome u8, n_actions u32, steps u64,
 //!   observations: (n_actions + 1) × feature_len f32,
-//!   actions: n_actions × u32
+//!   actions: n_actions × u32,
+//!   has_truth_distances u8 (0 or 1),
+//!   if 1, truth distances: (n_actions + 1) × f32 (Episode::truth_distance_sigma)
 //! ```
 //!
-//! A reader checks the magic, the sizes, the outcome codes and the action range, and refuses a
+//! Files of the first version (`PRPEPIS1`) end each episode after its actions; they read as
+//! episodes whose truth distances are not known. A reader checks the magic, the sizes, the
+//! outcome codes, the action range and the distances (finite, not negative), and refuses a
 //! truncated or inconsistent file with the offset of the problem.
 
 use std::io::{Read, Write};
@@ -19,7 +23,9 @@ use std::path::{Path, PathBuf};
 
 use crate::episode::{Episode, Outcome};
 
-const MAGIC: &[u8; 8] = b"PRPEPIS1";
+const MAGIC: &[u8; 8] = b"PRPEPIS2";
+/// The first version's magic: no truth distances.
+const MAGIC_V1: &[u8; 8] = b"PRPEPIS1";
 
 /// Why a file of episodes cannot be read or written.
 #[derive(Debug, thiserror::Error)]
@@ -97,6 +103,11 @@ impl Rollouts {
             for a in &e.actions {
                 out.extend_from_slice(&a.to_le_bytes());
             }
+            let known = e.truth_distance_sigma.len() == e.observations.len();
+            out.push(u8::from(known));
+            for d in e.truth_distance_sigma.iter().filter(|_| known) {
+                out.extend_from_slice(&d.to_le_bytes());
+            }
         }
         let mut file = std::fs::File::create(path).map_err(io)?;
         file.write_all(&out).map_err(io)
@@ -116,12 +127,17 @@ impl Rollouts {
             at: 0,
             path,
         };
-        reader.expect_magic()?;
+        let with_distances = reader.expect_magic()?;
         let feature_len = reader.u32()? as usize;
         let n_controllers = reader.u32()? as usize;
         let mut episodes = Vec::new();
         while reader.at < bytes.len() {
-            episodes.push(reader.episode(feature_len, n_controllers)?);
+            let mut episode = reader.episode(feature_len, n_controllers)?;
+            if with_distances {
+                episode.truth_distance_sigma =
+                    reader.truth_distances(episode.observations.len())?;
+            }
+            episodes.push(episode);
         }
         Ok(Self {
             feature_len,
@@ -163,12 +179,33 @@ impl Reader<'_> {
         self.take::<8>().map(u64::from_le_bytes)
     }
 
-    fn expect_magic(&mut self) -> Result<(), DatasetError> {
-        if &self.take::<8>()? != MAGIC {
-            self.at = 0;
-            return Err(self.error("not a proprio episodes file (bad magic)"));
+    /// Checks the magic; whether the file keeps truth distances (the second version).
+    fn expect_magic(&mut self) -> Result<bool, DatasetError> {
+        match &self.take::<8>()? {
+            m if m == MAGIC => Ok(true),
+            m if m == MAGIC_V1 => Ok(false),
+            _ => {
+                self.at = 0;
+                Err(self.error("not a proprio episodes file (bad magic)"))
+            }
         }
-        Ok(())
+    }
+
+    fn truth_distances(&mut self, observations: usize) -> Result<Vec<f32>, DatasetError> {
+        match self.take::<1>()?[0] {
+            0 => return Ok(Vec::new()),
+            1 => {}
+            flag => return Err(self.error(format!("truth-distance flag {flag}, not 0 or 1"))),
+        }
+        let mut distances = Vec::with_capacity(observations);
+        for _ in 0..observations {
+            let d = f32::from_le_bytes(self.take::<4>()?);
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(self.error(format!("truth distance {d}, not finite and ≥ 0")));
+            }
+            distances.push(d);
+        }
+        Ok(distances)
     }
 
     fn episode(
@@ -211,6 +248,7 @@ impl Reader<'_> {
             starved_steps: 0,
             fallback_cycles: 0,
             trace: Vec::new(),
+            truth_distance_sigma: Vec::new(),
         })
     }
 }
@@ -254,7 +292,34 @@ pub struct Costs {
     /// takes about five decisions; bootstrapped at the next one, its value is that of whatever
     /// the network would switch to half-way. `false` is plain one-step Q-learning.
     pub bootstrap_at_switch: bool,
+    /// Extra cost of a decision after which the filter has lost the truth: the true object
+    /// position more than `lost_sigma` standard deviations from every mode
+    /// (`Episode::truth_distance_sigma`). The paper proposes a penalty for starvation in
+    /// training (VI); this one also counts the belief that is sure and wrong, which no
+    /// starvation test sees. 0 is the paper's cost. Episodes without the distances take none.
+    pub lost_penalty: f32,
+    /// The distance (standard deviations) beyond which `lost_penalty` applies.
+    pub lost_sigma: f32,
 }
+
+impl Costs {
+    /// The paper's costs: −1 per action, a failure's `failure_penalty`, one-step targets, no
+    /// penalty for a lost truth.
+    pub fn paper(failure_penalty: f32, timeout_is_failure: bool, gamma: f32) -> Self {
+        Self {
+            failure_penalty,
+            timeout_is_failure,
+            gamma,
+            bootstrap_at_switch: false,
+            lost_penalty: 0.0,
+            lost_sigma: LOST_SIGMA,
+        }
+    }
+}
+
+/// The default of [`Costs::lost_sigma`]: 3 standard deviations, which in two dimensions a
+/// truth drawn from the mode passes in about 1% of draws.
+pub const LOST_SIGMA: f32 = 3.0;
 
 /// The transitions of `episode`. A success ends in a terminal state of value 0; a failure
 /// (load limit, object lost, and a timeout if `costs` says so) in a terminal state that costs
@@ -268,12 +333,20 @@ pub fn transitions(episode: &Episode, costs: Costs) -> impl Iterator<Item = Tran
         Outcome::LoadLimit | Outcome::ObjectLost => true,
     };
     let terminal = failed || episode.outcome == Outcome::Success;
+    let distances = &episode.truth_distance_sigma;
+    let lost_after = move |k: usize| distances.get(k + 1).is_some_and(|d| *d > costs.lost_sigma);
     let reward = move |k: usize| {
-        if k == last && failed {
-            -1.0 - costs.failure_penalty
+        let lost = if lost_after(k) {
+            costs.lost_penalty
         } else {
-            -1.0
-        }
+            0.0
+        };
+        let failure = if k == last && failed {
+            costs.failure_penalty
+        } else {
+            0.0
+        };
+        -1.0 - failure - lost
     };
     // The returns, from the end backwards.
     let mut returns = vec![0.0f32; episode.actions.len()];

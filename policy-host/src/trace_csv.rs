@@ -265,6 +265,7 @@ mod tests {
             modes: vec![ModeTrace {
                 heft: 1.0,
                 object: planar(0.6, 0.0),
+                position_sigma_m: [0.01, 0.01],
             }],
             entropy_upper_bound_nat: -3.0,
             effective_sample_size: 250.0,
@@ -293,6 +294,7 @@ mod tests {
             starved_steps: 0,
             fallback_cycles: 0,
             trace: Vec::from(trace),
+            truth_distance_sigma: Vec::new(),
         }
     }
 

@@ -184,6 +184,15 @@ pub enum TrainingError {
         /// The folder that has it again.
         second: PathBuf,
     },
+    /// A lost truth's penalty was asked for on reused episodes that do not keep the distance.
+    #[error(
+        "the reused {stage} episodes keep no truth distances (saved before they were kept): \
+         --lost-penalty needs rollouts saved by this version"
+    )]
+    NoTruthDistances {
+        /// The stage (`random`, `greedy`, `scripted`).
+        stage: &'static str,
+    },
     /// Training diverged.
     #[error("training diverged after {steps} steps: {what}")]
     Diverged {
@@ -192,6 +201,14 @@ pub enum TrainingError {
         /// What shows it.
         what: String,
     },
+}
+
+/// The training report's line on the lost truth's penalty.
+fn lost_note(costs: Costs) -> String {
+    match costs.lost_penalty {
+        0.0 => "none (the paper's costs)".to_string(),
+        p => format!("{p} (beyond {} σ of every mode)", costs.lost_sigma),
+    }
 }
 
 fn write_error(path: &Path, e: impl std::fmt::Display) -> TrainingError {
@@ -718,7 +735,12 @@ fn stage_rollouts(
         let seeds = training_seeds(plan.seed, stage.seed_stream, (stage.count)(plan));
         run_episodes(task, &plan.runner, &seeds, spec, plan.threads, stage.label)?
     } else {
-        load_joined(&plan.reuse, stage.name, shape)?
+        let episodes = load_joined(&plan.reuse, stage.name, shape)?;
+        let unknown = |e: &Episode| e.truth_distance_sigma.is_empty();
+        if plan.costs.lost_penalty > 0.0 && !episodes.is_empty() && episodes.iter().all(unknown) {
+            return Err(TrainingError::NoTruthDistances { stage: stage.name });
+        }
+        episodes
     };
     save(out, stage.name, shape.0, shape.1, &episodes)?;
     Ok(episodes)
@@ -800,12 +822,13 @@ fn fit(
     Ok(())
 }
 
-/// The largest mean TD loss values within their bounds allow. With rewards of −1 per action,
-/// γ < 1 and a failure penalty P, every value lies in [−(1/(1−γ) + P), 0], and so does every
-/// target; a mean TD error beyond twice that span, as the loss of `dqn` counts it, means
-/// the values themselves have run away.
+/// The largest mean TD loss values within their bounds allow. With rewards of −1 per action
+/// (−(1 + L) with a lost truth's penalty L), γ < 1 and a failure penalty P, every value lies in
+/// [−((1 + L)/(1−γ) + P), 0], and so does every target; a mean TD error beyond twice that
+/// span, as the loss of `dqn` counts it, means the values themselves have run away.
 pub fn loss_bound(dqn: &DqnSettings, costs: Costs) -> f64 {
-    let span = 1.0 / (1.0 - f64::from(dqn.gamma)) + f64::from(costs.failure_penalty);
+    let per_action = 1.0 + f64::from(costs.lost_penalty.max(0.0));
+    let span = per_action / (1.0 - f64::from(dqn.gamma)) + f64::from(costs.failure_penalty);
     f64::from(crate::dqn::huber(2.0 * span as f32, dqn.huber_delta))
 }
 
@@ -1001,6 +1024,7 @@ pub fn report_markdown(
          | target network copy every | {target} steps |\n| failure penalty | {penalty} |\n\
          | Monte-Carlo mix β | {beta} |\n\
          | bootstrapped at the next change of controller | {at_switch} |\n\
+         | penalty for a decision after which the truth is lost | {lost} |\n\
          | particles in training | {particles} |\n\
          | filter solver substeps (worlds with the arm) | {substeps} |\n| rollout threads | {threads} |\n\n\
          | stage | wall time (s) | result |\n|---|---|---|\n\
@@ -1040,6 +1064,7 @@ pub fn report_markdown(
         target = plan.dqn.target_update_steps,
         beta = plan.dqn.monte_carlo_mix,
         at_switch = plan.costs.bootstrap_at_switch,
+        lost = lost_note(plan.costs),
         penalty = penalty,
         particles = plan.runner.estimator.particles,
         substeps = plan
@@ -1101,12 +1126,7 @@ mod tests {
 
     #[test]
     fn the_loss_bound_is_the_loss_of_twice_the_span_of_the_values() {
-        let costs = Costs {
-            failure_penalty: 50.0,
-            timeout_is_failure: false,
-            gamma: 0.98,
-            bootstrap_at_switch: false,
-        };
+        let costs = Costs::paper(50.0, false, 0.98);
         // 1 / (1 − 0.98) = 50 actions, plus the penalty of 50: an error of 200, squared by
         // default, linear beyond δ = 1.
         let mut dqn = DqnSettings::default();

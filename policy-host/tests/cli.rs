@@ -377,6 +377,27 @@ fn the_exploration_hold_defaults_to_one_and_refuses_zero() {
 }
 
 #[test]
+fn the_lost_truth_penalty_is_off_by_default_and_refuses_what_is_not_a_cost() {
+    let train = |extra: &[&str]| TrainCli::parse(&args_then(&["--task", "t", "--out", "o"], extra));
+    let paper = train(&[]).unwrap().plan.costs;
+    assert_eq!((paper.lost_penalty, paper.lost_sigma), (0.0, 3.0));
+    let lost = train(&["--lost-penalty", "1.5", "--lost-sigma", "4"]).unwrap();
+    assert_eq!(
+        (lost.plan.costs.lost_penalty, lost.plan.costs.lost_sigma),
+        (1.5, 4.0)
+    );
+    for bad in [
+        ["--lost-penalty", "-1"],
+        ["--lost-penalty", "inf"],
+        ["--lost-sigma", "0"],
+        ["--lost-sigma", "NaN"],
+    ] {
+        let e = train(&bad).err().unwrap();
+        assert!(e.contains(bad[0]), "{bad:?}: {e}");
+    }
+}
+
+#[test]
 fn training_and_evaluation_scale_the_encoder_sigma_alike_and_refuse_what_is_not_a_factor() {
     let train = |extra: &[&str]| TrainCli::parse(&args_then(&["--task", "t", "--out", "o"], extra));
     assert_eq!(train(&[]).unwrap().encoder_sigma_scale, 1.0);

@@ -142,6 +142,12 @@ fn without_guarded_approaches_pressing_through_the_hole_part_loses_it() {
     let (first, last) = (&episode.trace[0], episode.trace.last().unwrap());
     assert!(episode.trace.iter().all(|t| t.modes.len() == 1));
     assert!(last.nearest_mode_error_m().unwrap() < 1e-9);
+    // The one mode is the truth, so the truth is 0 σ from the belief at every observation.
+    assert_eq!(
+        episode.truth_distance_sigma.len(),
+        episode.observations.len()
+    );
+    assert!(episode.truth_distance_sigma.iter().all(|d| *d < 1e-6));
     assert!(pushed_m(&episode) > 0.15, "pushed {} m", pushed_m(&episode));
     assert!(last.time_s > first.time_s);
 }
@@ -486,9 +492,25 @@ fn the_particle_trace_holds_every_particle_with_weights_that_sum_to_one() {
             && p.tcp_z_m.is_finite()
             && p.object.xyz_m.iter().all(|v| v.is_finite())));
     }
+    // The truth's distance from the belief, in σ of its nearest mode, is kept for each
+    // observation; at the start the modes are about the prior's 1.5 cm wide.
+    let distances: Vec<f32> = episode
+        .trace
+        .iter()
+        .map(|t| t.truth_distance_sigma().unwrap() as f32)
+        .collect();
+    assert_eq!(episode.truth_distance_sigma, distances);
+    let first = &episode.trace[0];
+    for mode in &first.modes {
+        let [sx, sy] = mode.position_sigma_m;
+        assert!(
+            (0.005..0.03).contains(&sx) && (0.005..0.03).contains(&sy),
+            "the first modes' σ: {:?}",
+            mode.position_sigma_m
+        );
+    }
     // At the start: the prior's draws (its two modes 8 cm apart in y, 1.5 cm wide), all on the
     // one shared arm.
-    let first = &episode.trace[0];
     let ys_m: Vec<f64> = first.particles.iter().map(|p| p.object.xyz_m[1]).collect();
     let y_range_m = ys_m.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
         - ys_m.iter().cloned().fold(f64::INFINITY, f64::min);

@@ -46,6 +46,7 @@ fn episodes(count: usize, seed: u64) -> Vec<Episode> {
                 starved_steps: 0,
                 fallback_cycles: 0,
                 trace: Vec::new(),
+                truth_distance_sigma: Vec::new(),
             }
         })
         .collect()
@@ -84,6 +85,15 @@ fn retraining(
     reuse: &[&Path],
     out: &Path,
 ) -> (PathBuf, model::Task, policy_host::train::TrainingPlan) {
+    retraining_with(reuse, out, &[])
+}
+
+/// [`retraining`] with more command-line options.
+fn retraining_with(
+    reuse: &[&Path],
+    out: &Path,
+    extra: &[&str],
+) -> (PathBuf, model::Task, policy_host::train::TrainingPlan) {
     let initial = INITIAL_STEPS.to_string();
     let final_steps = FINAL_STEPS.to_string();
     let task = task_file();
@@ -104,6 +114,7 @@ fn retraining(
         "--final-steps",
         &final_steps,
     ]);
+    args.extend(extra);
     let (task_path, plan) = common::training_plan(&args, "reused");
     let task = model::Task::load(&task_path).unwrap();
     (task_path, task, plan)
@@ -190,6 +201,39 @@ fn several_folders_join_their_rollouts_in_order_and_refuse_an_episode_held_twice
         "{message}"
     );
     for dir in ["join-first", "join-second", "join-out", "join-twice"] {
+        let _ = std::fs::remove_dir_all(temp_dir(dir));
+    }
+}
+
+#[test]
+fn a_lost_truth_penalty_is_refused_on_episodes_that_keep_no_truth_distance() {
+    let unknown = temp_dir("lost-unknown");
+    save(&unknown, "random", 6);
+    let out = temp_dir("lost-out");
+    let (_, task, plan) = retraining_with(&[&unknown], &out, &["--lost-penalty", "1"]);
+    let message = match train(&task, &plan, &out) {
+        Ok(_) => panic!("a lost-truth penalty trained on episodes without the distance"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        message.contains("random episodes keep no truth distances"),
+        "{message}"
+    );
+    // With the distances the same retraining runs, and its report gives the penalty.
+    let known = temp_dir("lost-known");
+    let mut rollouts = Rollouts::load(&unknown.join("random.episodes")).unwrap();
+    for e in &mut rollouts.episodes {
+        e.truth_distance_sigma = vec![4.0; e.observations.len()];
+    }
+    rollouts.save(&known.join("random.episodes")).unwrap();
+    let (task_path, task, plan) = retraining_with(&[&known], &out, &["--lost-penalty", "1"]);
+    let (_, report) = train(&task, &plan, &out).unwrap();
+    let text = policy_host::train::report_markdown(&task_path, &task, &plan, &report);
+    assert!(
+        text.contains("| penalty for a decision after which the truth is lost | 1 (beyond 3 σ of every mode) |"),
+        "{text}"
+    );
+    for dir in ["lost-unknown", "lost-out", "lost-known"] {
         let _ = std::fs::remove_dir_all(temp_dir(dir));
     }
 }

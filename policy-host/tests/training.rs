@@ -50,6 +50,7 @@ fn episodes(count: usize, seed: u64) -> Vec<Episode> {
                 starved_steps: 0,
                 fallback_cycles: 0,
                 trace: Vec::new(),
+                truth_distance_sigma: Vec::new(),
             }
         })
         .collect()
@@ -122,19 +123,21 @@ fn failures_cost_more_and_only_real_ends_are_terminal() {
 }
 
 fn costs(failure_penalty: f32, timeout_is_failure: bool) -> Costs {
-    Costs {
-        failure_penalty,
-        timeout_is_failure,
-        gamma: 0.98,
-        bootstrap_at_switch: false,
-    }
+    Costs::paper(failure_penalty, timeout_is_failure, 0.98)
 }
 
 fn saved(dir: &std::path::Path) -> (std::path::PathBuf, Rollouts) {
+    let mut episodes = episodes(20, 3);
+    // Every other episode knows how far the truth lay from the belief at each observation.
+    for (i, e) in episodes.iter_mut().enumerate().filter(|(i, _)| i % 2 == 0) {
+        e.truth_distance_sigma = (0..e.observations.len())
+            .map(|k| 0.5 * (i + k) as f32)
+            .collect();
+    }
     let rollouts = Rollouts {
         feature_len: FEATURES,
         n_controllers: CONTROLLERS,
-        episodes: episodes(20, 3),
+        episodes,
     };
     let path = dir.join("set.episodes");
     rollouts.save(&path).unwrap();
@@ -160,8 +163,94 @@ fn episodes_survive_a_round_trip_to_disk() {
             (a.seed, a.outcome, a.steps, &a.actions, &a.observations),
             (b.seed, b.outcome, b.steps, &b.actions, &b.observations)
         );
+        assert_eq!(a.truth_distance_sigma, b.truth_distance_sigma);
+    }
+    assert!(read.episodes[0].truth_distance_sigma.len() > 1);
+    assert!(read.episodes[1].truth_distance_sigma.is_empty());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// `rollouts` in the first version of the format, which kept no truth distances.
+fn first_version_bytes(rollouts: &Rollouts) -> Vec<u8> {
+    let mut out = b"PRPEPIS1".to_vec();
+    out.extend_from_slice(&(rollouts.feature_len as u32).to_le_bytes());
+    out.extend_from_slice(&(rollouts.n_controllers as u32).to_le_bytes());
+    for e in &rollouts.episodes {
+        out.extend_from_slice(&e.seed.to_le_bytes());
+        out.push(match e.outcome {
+            Outcome::Success => 0,
+            Outcome::Timeout => 1,
+            Outcome::LoadLimit => 2,
+            Outcome::ObjectLost => 3,
+        });
+        out.extend_from_slice(&(e.actions.len() as u32).to_le_bytes());
+        out.extend_from_slice(&e.steps.to_le_bytes());
+        for v in e.observations.iter().flatten() {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for a in &e.actions {
+            out.extend_from_slice(&a.to_le_bytes());
+        }
+    }
+    out
+}
+
+#[test]
+fn a_file_of_the_first_version_reads_without_truth_distances() {
+    let dir = temp_dir("first-version");
+    let (path, written) = saved(&dir);
+    std::fs::write(&path, first_version_bytes(&written)).unwrap();
+    let read = Rollouts::load(&path).unwrap();
+    assert_eq!(read.episodes.len(), written.episodes.len());
+    for (a, b) in written.episodes.iter().zip(&read.episodes) {
+        assert_eq!((&a.actions, &a.observations), (&b.actions, &b.observations));
+        assert!(b.truth_distance_sigma.is_empty());
     }
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_negative_or_non_finite_truth_distance_is_refused() {
+    let dir = temp_dir("bad-distance");
+    for bad in [-1.0, f32::INFINITY] {
+        let mut rollouts = saved(&dir).1;
+        rollouts.episodes[0].truth_distance_sigma[1] = bad;
+        let path = dir.join("bad.episodes");
+        rollouts.save(&path).unwrap();
+        let (_, reason) = format_error(&path);
+        assert!(reason.contains("truth distance"), "{reason}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_decision_after_which_the_truth_is_lost_costs_the_lost_penalty() {
+    let mut episode = episodes(1, 4).remove(0);
+    episode.outcome = Outcome::Success;
+    episode.actions = vec![0, 1, 2, 0];
+    episode.observations = (0..=4).map(|k| vec![k as f32; FEATURES]).collect();
+    // The truth is lost after the second and the third decision (4 σ and 3.5 σ), not after the
+    // first (exactly 3 σ: not beyond) or the last.
+    episode.truth_distance_sigma = vec![9.0, 3.0, 4.0, 3.5, 1.0];
+    let lost = Costs {
+        lost_penalty: 2.0,
+        ..costs(50.0, false)
+    };
+    let rewards: Vec<f32> = transitions(&episode, lost).map(|t| t.reward).collect();
+    assert_eq!(rewards, [-1.0, -3.0, -3.0, -1.0]);
+    // The returns carry it too.
+    let first = transitions(&episode, lost).next().unwrap();
+    let g = 0.98f32;
+    let expected = -1.0 - 3.0 * g - 3.0 * g * g - g * g * g;
+    assert!((first.return_to_go - expected).abs() < 1e-4);
+    // Without the distances, or with the paper's costs, no decision costs more than one.
+    let paper: Vec<f32> = transitions(&episode, costs(50.0, false))
+        .map(|t| t.reward)
+        .collect();
+    assert_eq!(paper, [-1.0; 4]);
+    episode.truth_distance_sigma.clear();
+    let unknown: Vec<f32> = transitions(&episode, lost).map(|t| t.reward).collect();
+    assert_eq!(unknown, [-1.0; 4]);
 }
 
 fn format_error(path: &std::path::Path) -> (usize, String) {

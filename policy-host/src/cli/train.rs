@@ -73,6 +73,12 @@ options:
   --bootstrap-at-switch BOOL bootstrap each step's value at the decision where the episode's
                              choice next changes, so that a run of one controller counts as
                              one action carried through; false is one-step Q-learning [false]
+  --lost-penalty X           extra cost, in actions, of each decision after which the true
+                             object lies more than --lost-sigma standard deviations from every
+                             mode of the belief (the filter has lost it; the paper's proposed
+                             penalty for starvation); needs episodes that kept the distance,
+                             saved by this version [0]
+  --lost-sigma X             the distance for --lost-penalty, in standard deviations [3]
   --reuse DIR                start from the rollouts a run saved in DIR: its random episodes
                              replace the random stage, its greedy episodes join the greedy
                              data, the rounds add --greedy-episodes more (0: only retrain);
@@ -149,6 +155,8 @@ impl TrainCli {
                 "--script-episodes",
                 "--start-from",
                 "--bootstrap-at-switch",
+                "--lost-penalty",
+                "--lost-sigma",
             ],
             USAGE,
         )?;
@@ -197,6 +205,8 @@ impl TrainCli {
                 timeout_is_failure: flags.get("--timeout-is-failure", false)?,
                 gamma: dqn.gamma,
                 bootstrap_at_switch: flags.get("--bootstrap-at-switch", false)?,
+                lost_penalty: flags.get("--lost-penalty", 0.0)?,
+                lost_sigma: flags.get("--lost-sigma", crate::dataset::LOST_SIGMA)?,
             },
             reuse: flags
                 .all("--reuse")
@@ -208,6 +218,13 @@ impl TrainCli {
         };
         if plan.runner.estimator.particles < 2 || plan.threads == 0 {
             return Err("--particles must be at least 2 and --threads at least 1".into());
+        }
+        let costs = plan.costs;
+        let valid = |x: f32, min_ok: fn(f32) -> bool| x.is_finite() && min_ok(x);
+        if !valid(costs.lost_penalty, |p| p >= 0.0) || !valid(costs.lost_sigma, |s| s > 0.0) {
+            return Err(
+                "--lost-penalty must be finite and ≥ 0, --lost-sigma finite and > 0".into(),
+            );
         }
         if plan.greedy_rounds == 0
             || plan.dqn.target_update_steps == 0

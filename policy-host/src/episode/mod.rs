@@ -97,6 +97,11 @@ pub struct Episode {
     /// observation (none for a failure before the first belief); empty for episodes read from
     /// disk, which keep only what training needs.
     pub trace: Vec<DecisionTrace>,
+    /// For each observation, how far the true object position lay from the belief, in
+    /// standard deviations of its nearest mode ([`DecisionTrace::truth_distance_sigma`]): what
+    /// training's penalty for a lost truth reads (`Costs::lost_penalty`). Empty when it is not
+    /// known: a failure before the first belief, or a file written before it was kept.
+    pub truth_distance_sigma: Vec<f32>,
 }
 
 impl Episode {
@@ -419,17 +424,31 @@ impl Run {
                 self.trace.push(trace);
             }
         }
+        let truth_distance_sigma = truth_distances(&self.trace, self.observations.len());
         Episode {
             seed: self.seed,
             outcome,
             observations: self.observations,
             actions: self.actions,
+            truth_distance_sigma,
             trace: self.trace,
             steps: self.seq,
             starved_steps: self.starved_steps,
             fallback_cycles: self.fallback_cycles,
         }
     }
+}
+
+/// The truth's distance from the belief at each of `observations`, if every one has a trace
+/// with modes; empty otherwise.
+fn truth_distances(trace: &[DecisionTrace], observations: usize) -> Vec<f32> {
+    let distances: Option<Vec<f32>> = trace
+        .iter()
+        .map(|t| t.truth_distance_sigma().map(|d| d as f32))
+        .collect();
+    distances
+        .filter(|d| d.len() == observations)
+        .unwrap_or_default()
 }
 
 /// Steps `world` with `command`'s set-point.

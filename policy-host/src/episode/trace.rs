@@ -40,6 +40,24 @@ pub struct ModeTrace {
     pub heft: f64,
     /// Its mean object pose.
     pub object: PlanarPose,
+    /// The standard deviations of its object position in x and y (m).
+    pub position_sigma_m: [f64; 2],
+}
+
+/// The smallest standard deviation (m) [`DecisionTrace::truth_distance_sigma`] divides by: a
+/// mode of the full or MLE settings is a point, and a filter's mode is never surer than this.
+pub const MIN_POSITION_SIGMA_M: f64 = 1e-3;
+
+impl ModeTrace {
+    /// How many of its standard deviations `truth` lies from its mean in the table plane
+    /// (the Mahalanobis distance with the diagonal of its covariance in x and y).
+    pub fn distance_sigma(&self, truth: &PlanarPose) -> f64 {
+        let dx = (truth.xyz_m[0] - self.object.xyz_m[0])
+            / self.position_sigma_m[0].max(MIN_POSITION_SIGMA_M);
+        let dy = (truth.xyz_m[1] - self.object.xyz_m[1])
+            / self.position_sigma_m[1].max(MIN_POSITION_SIGMA_M);
+        dx.hypot(dy)
+    }
 }
 
 /// One particle of the filter at a decision: its object pose, its weight and where its own arm
@@ -100,6 +118,7 @@ impl DecisionTrace {
                 .map(|c| ModeTrace {
                     heft: c.heft,
                     object: PlanarPose::of(&rt_loop::controllers::grid::object_pose(c)),
+                    position_sigma_m: [c.var_position_m2[0].sqrt(), c.var_position_m2[1].sqrt()],
                 })
                 .collect(),
             entropy_upper_bound_nat: controller_belief.entropy_upper_bound_nat,
@@ -118,6 +137,17 @@ impl DecisionTrace {
             .map(|m| m.object.planar_distance_m(&self.object_true))
             .min_by(f64::total_cmp)
     }
+
+    /// How far the true object position lies from the belief, in standard deviations of the
+    /// mode it is nearest to by that measure ([`ModeTrace::distance_sigma`]); `None` without
+    /// modes. Far beyond 3 the filter has lost the truth: no particle is near it, and, unlike
+    /// starvation, nothing the filter sees need say so. Only a simulation knows it.
+    pub fn truth_distance_sigma(&self) -> Option<f64> {
+        self.modes
+            .iter()
+            .map(|m| m.distance_sigma(&self.object_true))
+            .min_by(f64::total_cmp)
+    }
 }
 
 #[cfg(test)]
@@ -133,6 +163,17 @@ mod tests {
     }
 
     #[test]
+    fn a_point_mode_is_measured_with_the_smallest_sigma() {
+        let point = ModeTrace {
+            heft: 1.0,
+            object: PlanarPose::of(&pose(0.6, 0.0, 0.0)),
+            position_sigma_m: [0.0, 0.0],
+        };
+        let truth = PlanarPose::of(&pose(0.603, -0.004, 0.0));
+        assert!((point.distance_sigma(&truth) - 5.0).abs() < 1e-9);
+    }
+
+    #[test]
     fn planar_pose_reads_position_and_yaw() {
         let p = PlanarPose::of(&pose(0.6, -0.04, 0.3));
         assert_eq!(p.xyz_m, [0.6, -0.04, 0.0]);
@@ -144,6 +185,7 @@ mod tests {
         let mode = |x, y| ModeTrace {
             heft: 0.5,
             object: PlanarPose::of(&pose(x, y, 0.0)),
+            position_sigma_m: [0.01, 0.02],
         };
         let trace = DecisionTrace {
             time_s: 0.0,
@@ -157,10 +199,14 @@ mod tests {
             particles: Vec::new(),
         };
         assert!((trace.nearest_mode_error_m().unwrap() - 0.05).abs() < 1e-12);
+        // The first mode is 8 cm off in y (4 σ), the second 3 cm in x and 4 cm in y (3 σ and
+        // 2 σ: √13 σ).
+        assert!((trace.truth_distance_sigma().unwrap() - 13f64.sqrt()).abs() < 1e-9);
         let empty = DecisionTrace {
             modes: Vec::new(),
             ..trace
         };
         assert_eq!(empty.nearest_mode_error_m(), None);
+        assert_eq!(empty.truth_distance_sigma(), None);
     }
 }
