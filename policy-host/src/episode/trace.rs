@@ -44,9 +44,11 @@ pub struct ModeTrace {
     pub position_sigma_m: [f64; 2],
 }
 
-/// The smallest standard deviation (m) [`DecisionTrace::truth_distance_sigma`] divides by: a
-/// mode of the full or MLE settings is a point, and a filter's mode is never surer than this.
-pub const MIN_POSITION_SIGMA_M: f64 = 1e-3;
+/// The smallest standard deviation (m) [`ModeTrace::distance_sigma`] divides by. A mode of the
+/// full or MLE settings is a point, and a filter's mode can be surer than it is right; but the
+/// searching insert finds a hole up to 15 mm (3 of these σ) from where it aims, so a mode a few
+/// millimetres off has not lost the truth in any sense that matters to the task.
+pub const MIN_POSITION_SIGMA_M: f64 = 0.005;
 
 impl ModeTrace {
     /// How many of its standard deviations `truth` lies from its mean in the table plane
@@ -169,7 +171,7 @@ mod tests {
             object: PlanarPose::of(&pose(0.6, 0.0, 0.0)),
             position_sigma_m: [0.0, 0.0],
         };
-        let truth = PlanarPose::of(&pose(0.603, -0.004, 0.0));
+        let truth = PlanarPose::of(&pose(0.615, -0.02, 0.0));
         assert!((point.distance_sigma(&truth) - 5.0).abs() < 1e-9);
     }
 
