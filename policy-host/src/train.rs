@@ -186,12 +186,14 @@ pub enum TrainingError {
     },
     /// A lost truth's penalty was asked for on reused episodes that do not keep the distance.
     #[error(
-        "the reused {stage} episodes keep no truth distances (saved before they were kept): \
-         --lost-penalty needs rollouts saved by this version"
+        "{count} of the reused {stage} episodes keep no truth distances (saved before they \
+         were kept): --lost-penalty needs rollouts saved by this version"
     )]
     NoTruthDistances {
         /// The stage (`random`, `greedy`, `scripted`).
         stage: &'static str,
+        /// How many of its episodes lack them.
+        count: usize,
     },
     /// Training diverged.
     #[error("training diverged after {steps} steps: {what}")]
@@ -736,9 +738,15 @@ fn stage_rollouts(
         run_episodes(task, &plan.runner, &seeds, spec, plan.threads, stage.label)?
     } else {
         let episodes = load_joined(&plan.reuse, stage.name, shape)?;
-        let unknown = |e: &Episode| e.truth_distance_sigma.is_empty();
-        if plan.costs.lost_penalty > 0.0 && !episodes.is_empty() && episodes.iter().all(unknown) {
-            return Err(TrainingError::NoTruthDistances { stage: stage.name });
+        // Every episode the runner writes keeps one distance per observation; one that does
+        // not comes from a file of the first version, and would train on the paper's costs.
+        let unknown = |e: &&Episode| e.truth_distance_sigma.len() != e.observations.len();
+        let count = episodes.iter().filter(unknown).count();
+        if plan.costs.lost_penalty > 0.0 && count > 0 {
+            return Err(TrainingError::NoTruthDistances {
+                stage: stage.name,
+                count,
+            });
         }
         episodes
     };

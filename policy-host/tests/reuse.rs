@@ -233,7 +233,20 @@ fn a_lost_truth_penalty_is_refused_on_episodes_that_keep_no_truth_distance() {
         text.contains("| penalty for a decision after which the truth is lost | 1 (beyond 3 σ of every mode) |"),
         "{text}"
     );
-    for dir in ["lost-unknown", "lost-out", "lost-known"] {
+    // Joined with a folder of episodes without them, some would train on the paper's costs:
+    // refused, with their count.
+    let other = temp_dir("lost-other");
+    save(&other, "random", 7);
+    let (_, task, plan) = retraining_with(&[&known, &other], &out, &["--lost-penalty", "1"]);
+    let message = match train(&task, &plan, &out) {
+        Ok(_) => panic!("a lost-truth penalty trained on a mix with episodes without the distance"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        message.contains("12 of the reused random episodes keep no truth distances"),
+        "{message}"
+    );
+    for dir in ["lost-unknown", "lost-out", "lost-known", "lost-other"] {
         let _ = std::fs::remove_dir_all(temp_dir(dir));
     }
 }
