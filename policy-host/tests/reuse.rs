@@ -210,13 +210,16 @@ fn a_lost_truth_penalty_is_refused_on_episodes_that_keep_no_truth_distance() {
     let unknown = temp_dir("lost-unknown");
     save(&unknown, "random", 6);
     let out = temp_dir("lost-out");
-    let (_, task, plan) = retraining_with(&[&unknown], &out, &["--lost-penalty", "1"]);
-    let message = match train(&task, &plan, &out) {
-        Ok(_) => panic!("a lost-truth penalty trained on episodes without the distance"),
-        Err(e) => e.to_string(),
+    let refusal = |reuse: &[&Path]| {
+        let (_, task, plan) = retraining_with(reuse, &out, &["--lost-penalty", "1"]);
+        match train(&task, &plan, &out) {
+            Ok(_) => panic!("a lost-truth penalty trained on episodes without the distance"),
+            Err(e) => e.to_string(),
+        }
     };
+    let message = refusal(&[&unknown]);
     assert!(
-        message.contains("random episodes keep no truth distances"),
+        message.contains("12 of the reused random episodes keep no truth distances"),
         "{message}"
     );
     // With the distances the same retraining runs, and its report gives the penalty.
@@ -237,11 +240,7 @@ fn a_lost_truth_penalty_is_refused_on_episodes_that_keep_no_truth_distance() {
     // refused, with their count.
     let other = temp_dir("lost-other");
     save(&other, "random", 7);
-    let (_, task, plan) = retraining_with(&[&known, &other], &out, &["--lost-penalty", "1"]);
-    let message = match train(&task, &plan, &out) {
-        Ok(_) => panic!("a lost-truth penalty trained on a mix with episodes without the distance"),
-        Err(e) => e.to_string(),
-    };
+    let message = refusal(&[&known, &other]);
     assert!(
         message.contains("12 of the reused random episodes keep no truth distances"),
         "{message}"
