@@ -103,10 +103,12 @@ impl Rollouts {
             for a in &e.actions {
                 out.extend_from_slice(&a.to_le_bytes());
             }
-            let known = e.truth_distance_sigma.len() == e.observations.len();
+            let known = e.keeps_truth_distances();
             out.push(u8::from(known));
-            for d in e.truth_distance_sigma.iter().filter(|_| known) {
-                out.extend_from_slice(&d.to_le_bytes());
+            if known {
+                for d in &e.truth_distance_sigma {
+                    out.extend_from_slice(&d.to_le_bytes());
+                }
             }
         }
         let mut file = std::fs::File::create(path).map_err(io)?;

@@ -738,10 +738,11 @@ fn stage_rollouts(
         run_episodes(task, &plan.runner, &seeds, spec, plan.threads, stage.label)?
     } else {
         let episodes = load_joined(&plan.reuse, stage.name, shape)?;
-        // Every episode the runner writes keeps one distance per observation; one that does
-        // not comes from a file of the first version, and would train on the paper's costs.
-        let unknown = |e: &&Episode| e.truth_distance_sigma.len() != e.observations.len();
-        let count = episodes.iter().filter(unknown).count();
+        // An episode without the distances would train on the paper's costs.
+        let count = episodes
+            .iter()
+            .filter(|e| !e.keeps_truth_distances())
+            .count();
         if plan.costs.lost_penalty > 0.0 && count > 0 {
             return Err(TrainingError::NoTruthDistances {
                 stage: stage.name,

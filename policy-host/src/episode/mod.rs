@@ -109,6 +109,12 @@ impl Episode {
     pub fn duration_s(&self, dt_s: f64) -> f64 {
         self.steps as f64 * dt_s
     }
+
+    /// Whether it keeps the truth's distance at each of its observations, as every episode the
+    /// runner writes does; one read from a file of the first version does not.
+    pub fn keeps_truth_distances(&self) -> bool {
+        self.truth_distance_sigma.len() == self.observations.len()
+    }
 }
 
 /// Why an episode could not run.
